@@ -80,6 +80,7 @@ from statics.model.contacts import Contact, ContactModel, check_friction
 from statics.model.grasp import Grasp
 from statics.scratch import thread_data
 from statics.solvers import PiqpProblem, Solution, SolverStatus
+from statics.solvers.vertex import LpBatch, Optimum, VertexCache
 from statics.types import HeldObject, Robot
 from statics.validation import (
     PoseField,
@@ -592,13 +593,15 @@ def _grasp(inputs: _Inputs, wMo: pin.SE3, wMcs: Sequence[pin.SE3]) -> Grasp:
 
 
 def _to_object(oRw: np.ndarray, w_world: np.ndarray) -> np.ndarray:
-    """A wrench about the object origin from world axes to object axes."""
-    return (oRw @ w_world.reshape(2, 3).T).T.ravel()
+    """A wrench about the object origin from world axes to object axes (``oRw`` (3, 3), or
+    (N, 3, 3) for N poses: then (N, 6))."""
+    return np.concatenate((oRw @ w_world[:3], oRw @ w_world[3:]), axis=-1)
 
 
 @dataclass(frozen=True)
 class _Loads:
-    """Object-frame wrenches: gravity per kg, the task load, and their sum ``w_ext``."""
+    """Object-frame wrenches: gravity per kg, the task load, and their sum ``w_ext``
+    ((6,) each, or (N, 6) for N poses)."""
 
     per_kg: np.ndarray
     task_o: np.ndarray
@@ -606,8 +609,9 @@ class _Loads:
 
 
 def _external_wrench(inputs: _Inputs, oRw: np.ndarray, gravity_w: np.ndarray) -> _Loads:
-    per_kg = np.zeros(6)
-    per_kg[:3] = oRw @ gravity_w  # gravity on 1 kg at the object origin, object axes
+    """The loads at the object's orientation ``oRw`` (3, 3), or at each of (N, 3, 3)."""
+    per_kg = np.zeros((*oRw.shape[:-2], 6))
+    per_kg[..., :3] = oRw @ gravity_w  # gravity on 1 kg at the object origin, object axes
     task_o = _to_object(oRw, inputs.task_w)
     return _Loads(per_kg, task_o, inputs.mass * per_kg + task_o)
 
@@ -877,6 +881,123 @@ def _same_grasp(a: Grasp, b: Grasp) -> bool:
 # --- step 7: capacity ---------------------------------------------------------------------------
 
 
+def _capacity_lps(
+    d: _Design, T: np.ndarray, g: np.ndarray, direction: np.ndarray, w_fixed: np.ndarray
+) -> LpBatch:
+    """The capacity LPs of N configurations of one grasp, over ``x = (f, y)``:
+    ``min -y`` s.t. ``G f + y direction_i = -w_fixed_i``, ``H f <= 0``,
+    ``|g_i + T_i f| <= limits``, ``f_n >= f_min`` and ``0 <= y <= CAPACITY_CEILING``,
+    every inequality a row of ``C x <= d``. ``T`` (N, nv, m), ``g`` (N, nv),
+    ``direction`` and ``w_fixed`` (N, 6)."""
+    N, nv, m = T.shape
+    faces, k = d.H.shape[0], len(d.normal)
+    bounds = faces + 2 * nv
+    C = np.zeros((N, bounds + k + 2, m + 1))
+    C[:, :faces, :m] = d.H
+    C[:, faces : faces + nv, :m] = T
+    np.negative(T, out=C[:, faces + nv : bounds, :m])
+    C[:, bounds + np.arange(k), d.normal] = -1.0
+    C[:, -2, m], C[:, -1, m] = -1.0, 1.0
+    h = np.zeros((N, bounds + k + 2))
+    h[:, faces : faces + nv] = d.limits - g
+    h[:, faces + nv : bounds] = d.limits + g
+    h[:, bounds : bounds + k] = -d.f_min
+    h[:, -1] = CAPACITY_CEILING
+    A = np.zeros((N, 6, m + 1))
+    A[:, :, :m] = d.G
+    A[:, :, m] = direction
+    c = np.zeros(m + 1)
+    c[m] = -1.0
+    return LpBatch(c, A, -w_fixed, C, h)
+
+
+def _solve_capacity(lps: LpBatch, vertices: VertexCache) -> tuple[list[CapacityStatus], np.ndarray]:
+    """Status (BOUNDED, NONE or SOLVER_FAILED) and optimum ``x = (f, y)`` (N, m + 1) of
+    each capacity LP: the unique optimum certified by an active set of ``vertices``, or
+    else PIQP's (replaced by its exact vertex when its own active set certifies it, which
+    ``vertices`` then keeps; :mod:`statics.solvers.vertex`)."""
+    statuses = [CapacityStatus.BOUNDED] * len(lps)
+    n = len(lps.c)
+    free = np.full(n, np.inf)
+    found: dict[int, np.ndarray] = {}
+
+    def solve_one(i: int) -> Optimum | None:
+        solution = PiqpProblem(
+            np.zeros((n, n)),
+            lps.c,
+            lps.A[i],
+            lps.b[i],
+            lps.C[i],
+            lps.d[i],
+            -free,
+            free,
+            name="capacity",
+        ).solve()
+        if solution.status is SolverStatus.INFEASIBLE:
+            statuses[i] = CapacityStatus.NONE
+        elif not solution:
+            statuses[i] = CapacityStatus.SOLVER_FAILED
+        else:
+            found[i] = solution.x
+            return solution.x, solution.z
+        return None
+
+    certified, X = vertices.solve(lps, solve_one)
+    for i, x in found.items():
+        if not certified[i]:
+            X[i] = x
+    return statuses, X
+
+
+@dataclass(frozen=True)
+class _Capacities:
+    """Capacities of N configurations: statuses, values (N,) and what binds them,
+    joints (N, nv) and contacts (N, k), as booleans."""
+
+    status: list[CapacityStatus]
+    value: np.ndarray
+    binding_joints: np.ndarray
+    binding_contacts: np.ndarray
+
+
+def _capacities(
+    d: _Design,
+    T: np.ndarray,
+    g: np.ndarray,
+    direction: np.ndarray,
+    w_fixed: np.ndarray,
+    vertices: VertexCache,
+) -> _Capacities:
+    """Largest ``y`` with ``G f + y direction = -w_fixed`` within the design cones, the
+    minimum normal force and every limit (the forces free), at N configurations of one
+    grasp (``T`` (N, nv, m), ``g`` (N, nv); ``direction``, ``w_fixed`` (N, 6))."""
+    statuses, X = _solve_capacity(_capacity_lps(d, T, g, direction, w_fixed), vertices)
+    f, y = X[:, : d.m], X[:, d.m].copy()
+    bounded = np.array([s is CapacityStatus.BOUNDED for s in statuses])
+    y[~bounded] = 0.0
+    for i in np.flatnonzero(bounded & (y >= CAPACITY_CEILING * (1.0 - 1e-9))):
+        statuses[i] = CapacityStatus.UNBOUNDED
+    binding = bounded & (y < CAPACITY_CEILING * (1.0 - 1e-9))
+    utilisation = np.abs(g + (T @ f[..., None])[..., 0]) / d.limits
+    joints = binding[:, None] & (utilisation >= 1.0 - BINDING_TOLERANCE)
+    scale = np.maximum(1.0, np.abs(f).max(axis=1))
+    # Polyhedral normal-force slack of each contact, -max(H_i f_i) (every contact has the
+    # same number of faces, each with -1 at f_n).
+    margins = -(f @ d.H.T).reshape(len(f), len(d.normal), -1).max(axis=2)
+    contacts = binding[:, None] & (margins <= BINDING_TOLERANCE * scale[:, None])
+    return _Capacities(statuses, y, joints, contacts)
+
+
+def _capacity_loads(
+    inputs: _Inputs, loads: _Loads, oRw: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, str]:
+    """The capacity's direction and fixed load (object axes, like ``loads``) and its quantity."""
+    if inputs.capacity_direction is None:
+        return loads.per_kg, loads.task_o, "mass"
+    direction = _to_object(oRw, inputs.capacity_direction)
+    return direction, inputs.mass * loads.per_kg, "task_wrench_scale"
+
+
 def _capacity(
     grasp: Grasp,
     d: _Design,
@@ -885,55 +1006,40 @@ def _capacity(
     oRw: np.ndarray,
     joint_names: Sequence[str],
 ) -> Capacity:
-    """Largest ``y`` with ``G f + y direction = -w_fixed`` within the design cones, the
-    minimum normal force and every limit (the forces free)."""
-    if inputs.capacity_direction is None:
-        direction, w_fixed, quantity = loads.per_kg, loads.task_o, "mass"
-    else:
-        direction = _to_object(oRw, inputs.capacity_direction)
-        w_fixed, quantity = inputs.mass * loads.per_kg, "task_wrench_scale"
-    lp = _lp(
-        d,
-        w_fixed,
-        y_equality=direction,
-        y_rows=np.zeros(d.H.shape[0] + d.T.shape[0]),
-        scale=1.0,
-        maximise=True,
-        y_bounds=(0.0, CAPACITY_CEILING),
-        name="capacity",
-    ).solve()
-    if lp.status is SolverStatus.INFEASIBLE:
-        return Capacity(CapacityStatus.NONE, 0.0, quantity, (), ())
-    if not lp:
-        return Capacity(CapacityStatus.SOLVER_FAILED, 0.0, quantity, (), ())
-    f, y = lp.x[: d.m], float(lp.x[d.m])
-    if y >= CAPACITY_CEILING * (1.0 - 1e-9):
-        return Capacity(CapacityStatus.UNBOUNDED, y, quantity, (), ())
-    utilisation = np.abs(d.g + d.T @ f) / inputs.limits
-    joints = tuple(n for n, u in zip(joint_names, utilisation) if u >= 1.0 - BINDING_TOLERANCE)
-    scale = max(1.0, float(np.max(np.abs(f))))
-    # Polyhedral normal-force slack of each contact, -max(H_i f_i) (every contact has the
-    # same number of faces, each with -1 at f_n).
-    margins = -(d.H @ f).reshape(len(grasp), -1).max(axis=1)
-    contacts = tuple(
-        c.name or f"contact {i}"
-        for i, (c, s) in enumerate(zip(grasp.contacts, margins))
-        if s <= BINDING_TOLERANCE * scale
+    """The capacity at one configuration (:func:`_capacities`)."""
+    direction, w_fixed, quantity = _capacity_loads(inputs, loads, oRw)
+    found = _capacities(
+        d, d.T[None], d.g[None], direction[None], w_fixed[None], VertexCache(capacity=0)
     )
-    return Capacity(CapacityStatus.BOUNDED, y, quantity, joints, contacts)
+    names = [c.name or f"contact {i}" for i, c in enumerate(grasp.contacts)]
+    return Capacity(
+        found.status[0],
+        float(found.value[0]),
+        quantity,
+        tuple(n for n, b in zip(joint_names, found.binding_joints[0]) if b),
+        tuple(n for n, b in zip(names, found.binding_contacts[0]) if b),
+    )
 
 
 # --- step 8: status -----------------------------------------------------------------------------
 
 
-def _status(forces: ContactForces, tau: np.ndarray, limits: np.ndarray) -> BudgetStatus:
-    if forces.status in (ForceStatus.MAX_ITER, ForceStatus.NUMERICAL_ERROR):
-        return BudgetStatus.SOLVER_FAILED
-    if not forces:
-        return BudgetStatus.SLIPS
-    if np.any(np.abs(tau) > limits * (1.0 + BINDING_TOLERANCE)):
-        return BudgetStatus.OVER_LIMIT
-    return BudgetStatus.OK
+def _statuses(
+    forces: Sequence[ForceStatus], tau: np.ndarray, limits: np.ndarray
+) -> list[BudgetStatus]:
+    """The budgets' statuses from the forces' statuses and the joint torques ``tau``
+    (N, nv) of N configurations."""
+    over = np.any(np.abs(tau) > limits * (1.0 + BINDING_TOLERANCE), axis=1)
+    return [
+        BudgetStatus.SOLVER_FAILED
+        if f in (ForceStatus.MAX_ITER, ForceStatus.NUMERICAL_ERROR)
+        else BudgetStatus.SLIPS
+        if f is not ForceStatus.OPTIMAL
+        else BudgetStatus.OVER_LIMIT
+        if o
+        else BudgetStatus.OK
+        for f, o in zip(forces, over)
+    ]
 
 
 def _budget_contacts(
@@ -1067,7 +1173,7 @@ def torque_budget(
     clock.lap("capacity")
 
     return TorqueBudget(
-        status=_status(forces.chosen, tau, inputs.limits),
+        status=_statuses([forces.chosen.status], tau[None], inputs.limits)[0],
         robot=robot.name,
         q=inputs.q,
         joint_names=joint_names,

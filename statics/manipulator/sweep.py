@@ -39,10 +39,12 @@ import pinocchio as pin
 from statics.distributed import DEFAULT_CHUNK_SIZE, chunk_slices, map_chunks
 from statics.exceptions import InvalidValueError, UnknownNameError
 from statics.manipulator.budget import (
+    BudgetObjective,
     BudgetStatus,
     Capacity,
     CapacityStatus,
-    _capacity,
+    _capacities,
+    _capacity_loads,
     _contact_frames,
     _Design,
     _design,
@@ -51,15 +53,17 @@ from statics.manipulator.budget import (
     _grasp,
     _Inputs,
     _inputs,
+    _Kinematics,
     _kinematics,
     _Problems,
-    _status,
+    _statuses,
     torque_budget,
     velocity_names,
 )
 from statics.model.cones import friction_utilisation
 from statics.model.grasp import Grasp
 from statics.scratch import thread_data
+from statics.solvers.vertex import VertexCache
 from statics.types import HeldObject, Robot
 from statics.validation import (
     JOINT_LIMIT_TOLERANCE,
@@ -259,8 +263,29 @@ class _Chunk:
         )
 
 
+#: Capacity LPs certified together (their data is (N, 2 nv + faces, m + 1)).
+CAPACITY_BATCH = 256
+
+
+@dataclass(frozen=True)
+class _Segment:
+    """Consecutive configurations that share one grasp: from ``start`` on, until the next."""
+
+    start: int
+    grasp: Grasp
+    design: _Design
+    inputs: _Inputs
+
+
 class _Engine:
-    """The budget's steps for one chunk, set up at the first configuration."""
+    """The budget's steps for one chunk, set up at the first configuration.
+
+    Each q gets its kinematics; consecutive configurations with the same grasp (the
+    fingers still, or the object fixed in the hand) then go through the rest of the
+    steps together: one batch of min-norm forces (:meth:`ContactForceSolver.solve_many`)
+    and batches of capacity LPs certified by the vertices kept so far
+    (:mod:`statics.solvers.vertex`).
+    """
 
     def __init__(self, robot: Robot, setup: _Setup) -> None:
         self.robot, self.setup = robot, setup
@@ -277,6 +302,7 @@ class _Engine:
         self.grasp0 = _grasp(self.inputs, wMo, kin.wMcs)
         self.gravity = model.gravity.linear.copy()
         self.problems = _Problems()
+        self.vertices = VertexCache()
         # The coordinates that move a contact in the hand frame (the fingers): while they
         # keep their values, so do oMc, the grasp and its cones.
         anchor_joints = set(model.supports[self.anchor])
@@ -292,55 +318,91 @@ class _Engine:
             ],
             dtype=int,
         )
-        self._kept: tuple[np.ndarray, _Design, Grasp] | None = None
+        self._fingers: np.ndarray | None = None
 
     def run(self, Q: np.ndarray) -> _Chunk:
         n, nv, k = len(Q), self.robot.model.nv, len(self.inputs.held.contacts)
-        out = _Chunk.zeros(n, nv, k, self.grasp0.dim)
+        m = self.grasp0.dim
+        out = _Chunk.zeros(n, nv, k, m)
+        T, g = np.zeros((n, nv, m)), np.zeros((n, nv))
+        segments: list[_Segment] = []
         for i, q in enumerate(Q):
-            self._one(i, q, out)
+            kin, wMo, segment = self._configuration(i, q)
+            T[i], g[i] = kin.T, kin.tau_gravity
+            out.object_position[i] = wMo.translation
+            out.object_rotation[i] = wMo.rotation
+            if segment is not None:
+                segments.append(segment)
+        stops = [s.start for s in segments[1:]] + [n]
+        for segment, stop in zip(segments, stops):
+            self._segment(segment, slice(segment.start, stop), T, g, out)
         return out
 
-    def _one(self, i: int, q: np.ndarray, out: _Chunk) -> None:
+    def _configuration(self, i: int, q: np.ndarray) -> tuple[_Kinematics, pin.SE3, _Segment | None]:
+        """The kinematics and object pose at q, and a new segment if q starts one."""
         model, inputs = self.robot.model, self.inputs
         if self.setup.replace_each:
             held = self.robot.place_object(q)
             inputs = dataclasses.replace(inputs, q=q, held=held)
-            wMo = held.wMo
             kin = _kinematics(model, _contact_frames(inputs), q)  # its own contacts
-            grasp, design = _grasp(inputs, wMo, kin.wMcs), None
-        else:
-            kept = self._kept
-            same = kept is not None and np.array_equal(kept[0], q[self.finger_q])
-            kin = _kinematics(model, self.frames, q, poses=not same)
-            wMo = thread_data(model).oMi[self.anchor] * self.aMo  # the data kin just wrote
-            if kept is not None and same:
-                # The object fixed in the hand and the fingers still: the same grasp.
-                grasp, design = kept[2], dataclasses.replace(kept[1], T=kin.T, g=kin.tau_gravity)
-            else:
-                grasp, design = _grasp(inputs, wMo, kin.wMcs), None
-        if design is None:
-            design = _design(grasp, inputs, kin)
-            self._kept = (q[self.finger_q].copy(), design, grasp)
-        oRw = wMo.rotation.T
+            grasp = _grasp(inputs, held.wMo, kin.wMcs)
+            return kin, held.wMo, _Segment(i, grasp, _design(grasp, inputs, kin), inputs)
+        fingers = q[self.finger_q]
+        same = self._fingers is not None and np.array_equal(self._fingers, fingers)
+        kin = _kinematics(model, self.frames, q, poses=not same)
+        wMo = thread_data(model).oMi[self.anchor] * self.aMo  # the data kin just wrote
+        if same:
+            return kin, wMo, None
+        # The object fixed in the hand and the fingers moved: a new grasp.
+        self._fingers = fingers.copy()
+        grasp = _grasp(inputs, wMo, kin.wMcs)
+        return kin, wMo, _Segment(i, grasp, _design(grasp, inputs, kin), inputs)
+
+    def _segment(
+        self, segment: _Segment, s: slice, T: np.ndarray, g: np.ndarray, out: _Chunk
+    ) -> None:
+        """The forces, torques, statuses and capacities of the configurations ``s``."""
+        grasp, design, inputs = segment.grasp, segment.design, segment.inputs
+        oRw = np.swapaxes(out.object_rotation[s], 1, 2)
         loads = _external_wrench(inputs, oRw, self.gravity)
-        forces = _forces(grasp, design, loads.w_ext, inputs, self.problems).chosen
-        tau = kin.tau_gravity + kin.T @ forces.forces
+        T_s, g_s = T[s], g[s]
+        if inputs.objective is BudgetObjective.MIN_NORM:
+            batch = self.problems.force_solver(grasp, inputs).solve_many(loads.w_ext)
+            F, force_status = batch.forces, list(batch.status)
+        else:
+            chosen = [
+                _forces(
+                    grasp,
+                    dataclasses.replace(design, T=T_j, g=g_j),
+                    w_j,
+                    inputs,
+                    self.problems,
+                ).chosen
+                for T_j, g_j, w_j in zip(T_s, g_s, loads.w_ext)
+            ]
+            F, force_status = np.array([c.forces for c in chosen]), [c.status for c in chosen]
+        tau = g_s + (T_s @ F[..., None])[..., 0]
         utilisation = np.abs(tau) / inputs.limits
-        out.status[i] = BUDGET_STATUSES.index(_status(forces, tau, inputs.limits))
-        out.utilisation[i] = utilisation
-        out.most_loaded[i] = int(np.argmax(utilisation))
-        out.margin[i] = 1.0 - np.max(utilisation)
-        out.forces[i] = forces.forces
-        out.object_position[i] = wMo.translation
-        out.object_rotation[i] = wMo.rotation
-        if self.setup.capacity:
-            capacity = _capacity(grasp, design, inputs, loads, oRw, self.joint_names)
-            out.capacity[i] = capacity.value
-            out.capacity_status[i] = CAPACITY_STATUSES.index(capacity.status)
-            out.binding_joints[i] = [n in capacity.binding_joints for n in self.joint_names]
-            names = [c.name or f"contact {j}" for j, c in enumerate(grasp.contacts)]
-            out.binding_contacts[i] = [n in capacity.binding_contacts for n in names]
+        out.status[s] = [
+            BUDGET_STATUSES.index(b) for b in _statuses(force_status, tau, inputs.limits)
+        ]
+        out.utilisation[s] = utilisation
+        out.most_loaded[s] = np.argmax(utilisation, axis=1)
+        out.margin[s] = 1.0 - np.max(utilisation, axis=1)
+        out.forces[s] = F
+        if not self.setup.capacity:
+            return
+        direction, w_fixed, _ = _capacity_loads(inputs, loads, oRw)
+        for start in range(0, len(T_s), CAPACITY_BATCH):
+            part = slice(start, start + CAPACITY_BATCH)
+            found = _capacities(
+                design, T_s[part], g_s[part], direction[part], w_fixed[part], self.vertices
+            )
+            rows = slice(s.start + start, s.start + start + len(found.value))
+            out.capacity[rows] = found.value
+            out.capacity_status[rows] = [CAPACITY_STATUSES.index(c) for c in found.status]
+            out.binding_joints[rows] = found.binding_joints
+            out.binding_contacts[rows] = found.binding_contacts
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:

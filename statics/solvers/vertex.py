@@ -1,0 +1,249 @@
+"""Certified optimal vertices of LPs of one shape, re-used from one problem to the next.
+
+The family: LPs ``min c^T x  s.t.  A x = b,  C x <= d`` with ``x`` (n,), ``A``
+(p, n) and ``C`` (r, n), whose data all change from one problem to the next
+(a sweep: the torque map ``T(q)`` is in ``C``) but whose optimal *active
+sets* repeat. An active set R (rows of ``C`` held with equality) is a
+certificate of a problem when, with ``K = [A; C_B]`` for n - p rows B of R:
+
+- the vertex ``x = K^-1 [b; d_B]`` meets every row, ``C x <= d``, and the
+  rows of R with equality (to the tolerance);
+- some multipliers ``mu_R > 0`` (strictly) and ``lambda`` solve
+  ``c + A^T lambda + C_R^T mu_R = 0``.
+
+These are the LP optimality conditions (Nocedal and Wright 2006, "Numerical
+Optimization", thm. 13.1), so x is optimal; it is moreover the *unique*
+optimum, because complementarity with ``mu_R > 0`` holds every optimum on
+every row of R, and ``[A; C_R]`` (which contains K) has rank n. A
+degenerate vertex (more rows of R than n - p, as at an unloaded contact,
+whose every cone face is active) is certified all the same: ``mu_R`` is
+looked for among all the solutions of the dual equations, as the one
+nearest to the multipliers ``mu0`` of the problem the set was learned from
+relative to their size (least ``|D^-1 (mu_R - mu0)|`` with ``D = diag(mu0)``,
+an affine-scaling step: one (n + p) x (n + p) solve).
+
+A unique optimum is the same point whichever method finds it, so a
+certified vertex equals the optimum of an interior-point solver to that
+solver's accuracy, and equals the vertex certified from another set of the
+same problem to rounding. Problems that no kept set certifies (a new active
+set, a non-unique optimum, no optimum) go to the solver, whose optimum
+(``x`` and the multipliers ``z`` of ``C x <= d``) teaches the cache its set.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+#: Relative tolerance of every optimality condition (scaled per row by
+#: ``1 + |d_i| + |C_i| |x|``, and for the duals by ``1 + |c|``).
+VERTEX_TOLERANCE = 1e-9
+#: Multipliers below this fraction of the largest are not taken as strictly positive.
+POSITIVE_MULTIPLIER = 1e-9
+#: Most solver calls between two tries of a newly learned set on the remaining problems.
+MAX_PROBE_INTERVAL = 16
+#: Active sets kept per family (the one with fewest hits leaves first).
+VERTEX_CAPACITY = 32
+
+
+@dataclass(frozen=True)
+class LpBatch:
+    """N LPs of the family: ``min c^T x  s.t.  A_i x = b_i,  C_i x <= d_i``.
+
+    ``c`` (n,) is shared; ``A`` (N, p, n), ``b`` (N, p), ``C`` (N, r, n), ``d`` (N, r).
+    """
+
+    c: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    C: np.ndarray
+    d: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.b)
+
+    def take(self, index: np.ndarray) -> LpBatch:
+        """The problems ``index``."""
+        return LpBatch(self.c, self.A[index], self.b[index], self.C[index], self.d[index])
+
+
+#: A solver's optimum of one problem: ``x`` and the multipliers ``z`` of ``C x <= d``.
+Optimum = tuple[np.ndarray, np.ndarray]
+
+
+@dataclass
+class _Set:
+    """An active set: its rows R, the n - p of them that fix the vertex, the
+    multipliers ``mu_R`` of the problem it was learned from, and its hits."""
+
+    rows: np.ndarray
+    basis: np.ndarray
+    mu: np.ndarray
+    hits: int = 0
+
+
+def _solve(M: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``M_i^-1 rhs_i`` for each i, and which M_i were nonsingular (the others give 0)."""
+    try:
+        return np.linalg.solve(M, rhs[..., None])[..., 0], np.ones(len(M), dtype=bool)
+    except np.linalg.LinAlgError:
+        out, ok = np.zeros(rhs.shape), np.ones(len(M), dtype=bool)
+        for i in range(len(M)):
+            try:
+                out[i] = np.linalg.solve(M[i], rhs[i])
+            except np.linalg.LinAlgError:
+                ok[i] = False
+        return out, ok
+
+
+def _scale(lps: LpBatch) -> tuple[np.ndarray, np.ndarray]:
+    """``1 + |d|`` and the 1-norms of the rows of C (N, r) each."""
+    return 1.0 + np.abs(lps.d), np.abs(lps.C).sum(axis=2)
+
+
+def _certify(
+    lps: LpBatch, s: _Set, index: np.ndarray, scale: tuple[np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Which problems ``index`` the set certifies, and their vertices (len(index), n)
+    (the module's conditions). ``scale`` is ``(1 + |d|, |C_i|_1)`` (N, r) each, which
+    scale the tolerances of the rows: ``1 + |d_i| + |C_i|_1 |x|_inf``."""
+    A, C, d = lps.A[index], lps.C[index], lps.d[index]
+    K = np.concatenate((A, C[:, s.basis]), axis=1)
+    x, ok = _solve(K, np.concatenate((lps.b[index], d[:, s.basis]), axis=1))
+    slack = d - (C @ x[..., None])[..., 0]
+    tol = scale[0][index] + scale[1][index] * np.abs(x).max(axis=1)[:, None]
+    tol *= VERTEX_TOLERANCE
+    ok &= (slack >= -tol).all(axis=1)
+    ok &= (np.abs(slack[:, s.rows]) <= tol[:, s.rows]).all(axis=1)
+    if not ok.any():
+        return ok, x
+    feasible = np.flatnonzero(ok)
+    A, C_R = A[feasible], C[feasible][:, s.rows]
+    # The multipliers nearest to the set's, relative to their size, that solve
+    # c + A^T lam + C_R^T mu = 0: mu = mu0 + D^2 C_R v (D = diag(mu0)), A v = 0, from
+    # [C_R^T D^2 C_R  A^T; A  0] [v; lam] = [-(c + C_R^T mu0); 0].
+    C_Rt, At = np.swapaxes(C_R, 1, 2), np.swapaxes(A, 1, 2)
+    m, p, n = A.shape
+    M = np.zeros((m, n + p, n + p))
+    M[:, :n, :n] = C_Rt @ (s.mu[:, None] ** 2 * C_R)
+    M[:, :n, n:] = At
+    M[:, n:, :n] = A
+    rhs = np.zeros((m, n + p))
+    rhs[:, :n] = -(lps.c + C_Rt @ s.mu)
+    u, solved = _solve(M, rhs)
+    lam = u[:, n:]
+    mu = s.mu + s.mu**2 * (C_R @ u[:, :n, None])[..., 0]
+    residual = lps.c + (At @ lam[..., None])[..., 0] + (C_Rt @ mu[..., None])[..., 0]
+    dual_tol = VERTEX_TOLERANCE * (1.0 + float(np.abs(lps.c).max()))
+    dual = solved & (np.abs(residual).max(axis=1) <= dual_tol)
+    dual &= mu.min(axis=1) > POSITIVE_MULTIPLIER * np.maximum(mu.max(axis=1), 0.0)
+    ok[feasible] = dual
+    return ok, x
+
+
+def _basis(A: np.ndarray, C_R: np.ndarray, weights: np.ndarray) -> np.ndarray | None:
+    """n - p rows of ``C_R`` (indices into it) that complete ``A`` to a nonsingular
+    matrix, the rows of largest ``weights`` times their part outside the rows of ``A``
+    first (a pivoted QR); None if ``[A; C_R]`` has rank < n."""
+    p, n = A.shape
+    Q_A = np.linalg.qr(A.T)[0] if p else np.zeros((n, 0))
+    outside = C_R - (C_R @ Q_A) @ Q_A.T  # the rows' parts orthogonal to the rows of A
+    R, pivots = scipy.linalg.qr((weights[:, None] * outside).T, mode="r", pivoting=True)
+    diagonal = np.abs(np.diag(R))
+    if len(diagonal) < n - p or diagonal[n - p - 1] <= 1e-9 * max(diagonal[0], 1e-300):
+        return None
+    return pivots[: n - p]
+
+
+class VertexCache:
+    """The certified active sets of one LP family (the module), most hits first.
+
+    Args:
+        capacity: most sets kept (0: learn-and-certify only, keep nothing).
+    """
+
+    def __init__(self, capacity: int = VERTEX_CAPACITY) -> None:
+        self.capacity = capacity
+        self._sets: dict[bytes, _Set] = {}
+
+    def __len__(self) -> int:
+        return len(self._sets)
+
+    def certify(
+        self, lps: LpBatch, scale: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Which problems a kept set certifies (N,) and their unique optima (N, n)
+        (zero rows for the others): the sets with most hits are tried first."""
+        N, n = len(lps), len(lps.c)
+        done, X = np.zeros(N, dtype=bool), np.zeros((N, n))
+        scale = _scale(lps) if scale is None else scale
+        for s in sorted(self._sets.values(), key=lambda s: -s.hits):
+            pending = np.flatnonzero(~done)
+            if not pending.size:
+                break
+            ok, x = _certify(lps, s, pending, scale)
+            done[pending[ok]] = True
+            X[pending[ok]] = x[ok]
+            s.hits += int(ok.sum())
+        return done, X
+
+    def learn(self, lp: LpBatch, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, _Set] | None:
+        """The exact vertex of a solver's optimum ``x`` of the one problem ``lp``
+        (multipliers ``z`` of ``C x <= d``) and its active
+        set, if the set certifies it, else None; a certifying set is kept (the fewest
+        hits leave first). A row is active when its multiplier exceeds its slack."""
+        A, C = lp.A[0], lp.C[0]
+        slack = lp.d[0] - C @ x
+        rows = np.flatnonzero((z > slack) & (z > 0.0))
+        if rows.size < A.shape[1] - A.shape[0]:
+            return None
+        local = _basis(A, C[rows], z[rows])
+        if local is None:
+            return None
+        s = _Set(rows, rows[local], z[rows].copy(), hits=1)
+        ok, vertex = _certify(lp, s, np.zeros(1, dtype=int), _scale(lp))
+        if not ok[0]:
+            return None
+        if self.capacity > 0:
+            key = rows.tobytes()
+            if len(self._sets) >= self.capacity and key not in self._sets:
+                del self._sets[min(self._sets, key=lambda k: self._sets[k].hits)]
+            self._sets[key] = s
+        return vertex[0], s
+
+    def solve(
+        self, lps: LpBatch, solve_one: Callable[[int], Optimum | None]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Every problem of ``lps``: the kept sets first, then, in order, each remaining
+        one by ``solve_one(i)`` (the solver's ``(x, z)``, or None without an
+        optimum), whose set is learned and tried on the problems still remaining (after
+        every solve while that finds some, then after 2, 4, ... up to
+        :data:`MAX_PROBE_INTERVAL` solves). Returns which problems have a certified
+        vertex (N,) and the vertices (N, n) (zero rows for the others, whose answers are
+        the solver's)."""
+        scale = _scale(lps)
+        certified, X = self.certify(lps, scale)
+        pending = np.flatnonzero(~certified)
+        interval, since_probe = 1, 0
+        while pending.size:
+            i, pending = int(pending[0]), pending[1:]
+            optimum = solve_one(i)
+            one = np.array([i])
+            learned = None if optimum is None else self.learn(lps.take(one), *optimum)
+            if learned is None:
+                continue
+            certified[i], X[i] = True, learned[0]
+            since_probe += 1
+            if not pending.size or since_probe < interval:
+                continue
+            ok, x = _certify(lps, learned[1], pending, scale)
+            certified[pending[ok]] = True
+            X[pending[ok]] = x[ok]
+            learned[1].hits += int(ok.sum())
+            pending = pending[~ok]
+            interval = 1 if ok.any() else min(2 * interval, MAX_PROBE_INTERVAL)
+            since_probe = 0
+        return certified, X
