@@ -5,14 +5,17 @@ arm poses drawn around the grasp (hand at its grasp), measured in one run:
 
 - ``torque_budget`` in a Python loop (what a user writes today);
 - ``statics.sweep`` serial;
-- the floor: every PIQP call that sweep makes (setups, ``update``, solves),
-  recorded while it runs and replayed bare, plus the Pinocchio kinematics of
-  each q (``computeJointJacobians``, ``updateFramePlacements``, four
-  ``getFrameJacobian``, ``computeGeneralizedGravity``);
+- the floor: every solver call that sweep makes, recorded while it runs and
+  replayed bare: PIQP's (setups, ``update``, solves) and the LAPACK solves of
+  the certificates (``numpy.linalg.solve``: the certified vertices of the
+  capacity LPs and the active sets of the min-norm forces), plus the Pinocchio
+  kinematics of each q (``computeJointJacobians``, ``updateFramePlacements``,
+  four ``getFrameJacobian``, ``computeGeneralizedGravity``);
 - a dense PIQP capacity LP re-solved after ``update`` of its matrices against a
   new setup (why the LPs are set up per q);
 - a ``LocalCluster`` of 2 single-thread workers against serial on the same
-  configurations, and the round trip of an empty chunk task (scheduling overhead);
+  configurations (the serial run first, before the cluster and its client
+  threads start), and the round trip of an empty chunk task (scheduling overhead);
 - peak memory (``ru_maxrss``) of a sweep of many configurations in a fresh process.
 """
 
@@ -59,31 +62,37 @@ def rate(fn: Any, n: int, repeats: int) -> float:
     return n / best
 
 
-def recorded_piqp(assembly: Any, Q: np.ndarray) -> list[tuple[str, tuple, dict]]:
-    """The PIQP calls of one sweep, in order: ("setup"|"update"|"solve", args, kwargs)."""
+def recorded_calls(assembly: Any, Q: np.ndarray) -> list[tuple[str, tuple, dict]]:
+    """The solver calls of one sweep, in order: ("setup"|"update"|"solve"|"lapack", args,
+    kwargs), PIQP's and ``numpy.linalg.solve``'s."""
     calls: list[tuple[str, tuple, dict]] = []
     originals = {name: getattr(piqp.DenseSolver, name) for name in ("setup", "update", "solve")}
+    lapack = np.linalg.solve
 
-    def recorder(name: str) -> Any:
-        def call(self: Any, *args: Any, **kwargs: Any) -> Any:
-            copied = tuple(a.copy() if isinstance(a, np.ndarray) else a for a in args)
+    def recorder(name: str, fn: Any, method: bool) -> Any:
+        def call(*args: Any, **kwargs: Any) -> Any:
+            own = args[int(method) :]  # a method's arguments after self
+            copied = tuple(a.copy() if isinstance(a, np.ndarray) else a for a in own)
             calls.append((name, copied, dict(kwargs)))
-            return originals[name](self, *args, **kwargs)
+            return fn(*args, **kwargs)
 
         return call
 
     try:
-        for name in originals:
-            setattr(piqp.DenseSolver, name, recorder(name))
+        for name, fn in originals.items():
+            setattr(piqp.DenseSolver, name, recorder(name, fn, True))
+        np.linalg.solve = recorder("lapack", lapack, False)
         statics.sweep(assembly, Q, chunk_size=len(Q))
     finally:
         for name, fn in originals.items():
             setattr(piqp.DenseSolver, name, fn)
+        np.linalg.solve = lapack
     return calls
 
 
 def bare_replay(assembly: Any, Q: np.ndarray, calls: list[tuple[str, tuple, dict]]) -> None:
-    """The PIQP calls replayed on solvers with the same settings, and the kinematics per q."""
+    """The solver calls replayed (PIQP on solvers with the same settings), and the
+    kinematics per q."""
     model, data = assembly.model, assembly.model.createData()
     frames = [tip.frame_id for tip in assembly.fingertips]
     for q in Q:
@@ -94,7 +103,12 @@ def bare_replay(assembly: Any, Q: np.ndarray, calls: list[tuple[str, tuple, dict
         pin.computeGeneralizedGravity(model, data, q)
     solver = None
     for name, args, kwargs in calls:
-        if name == "setup":
+        if name == "lapack":
+            try:
+                np.linalg.solve(*args, **kwargs)
+            except np.linalg.LinAlgError:
+                pass
+        elif name == "setup":
             solver = piqp_solver()  # the library's settings
             solver.setup(*args, **kwargs)
         elif name == "update":
@@ -135,6 +149,8 @@ def lp_update_against_setup(assembly: Any, Q: np.ndarray) -> tuple[float, float]
             )
             s.solve()
 
+    if not captured:
+        return float("nan"), float("nan")
     P, c, A, b, G, h, xl, xu = captured[0]
     kept = piqp_solver()
     kept.setup(
@@ -155,11 +171,11 @@ def _noop(_: Any, i: int) -> int:
 
 
 def cluster_speedup(assembly: Any, Q: np.ndarray, chunk: int) -> dict[str, float]:
+    serial = rate(lambda: statics.sweep(assembly, Q, chunk_size=chunk), len(Q), 1)
     client = distributed.local_client(2)
     try:
         recipe = functools.partial(robots.load, ROBOT)
         statics.sweep(assembly, Q[:chunk], client=client, recipe=recipe, chunk_size=chunk)  # warm
-        serial = rate(lambda: statics.sweep(assembly, Q, chunk_size=chunk), len(Q), 1)
         parallel = rate(
             lambda: statics.sweep(assembly, Q, chunk_size=chunk, client=client, recipe=recipe),
             len(Q),
@@ -212,7 +228,8 @@ def run(quick: bool) -> Report:
     held = assembly.place_object(Q[0])
     loop = rate(lambda: [statics.torque_budget(assembly, q, held) for q in Q], n, 1 if quick else 3)
     serial = rate(lambda: statics.sweep(assembly, Q, chunk_size=n), n, 1 if quick else 3)
-    calls = recorded_piqp(assembly, Q)
+    calls = recorded_calls(assembly, Q)
+    setups = sum(name == "setup" for name, _, _ in calls)
     floor = rate(lambda: bare_replay(assembly, Q, calls), n, 1 if quick else 3)
     lp_setup, lp_update = lp_update_against_setup(assembly, Q[: min(n, 500)])
     cluster = cluster_speedup(
@@ -225,7 +242,7 @@ def run(quick: bool) -> Report:
     rows = [
         ["torque_budget loop", f"{loop:.0f}", "1.00x"],
         ["sweep (serial)", f"{serial:.0f}", f"{serial / loop:.2f}x"],
-        ["its PIQP + Pinocchio calls, bare", f"{floor:.0f}", f"{floor / loop:.2f}x"],
+        ["its PIQP, LAPACK and Pinocchio calls, bare", f"{floor:.0f}", f"{floor / loop:.2f}x"],
         ["sweep, LocalCluster of 2", f"{cluster['cluster']:.0f}", ""],
         ["sweep, serial (same configurations)", f"{cluster['serial']:.0f}", ""],
     ]
@@ -233,7 +250,9 @@ def run(quick: bool) -> Report:
         f"{n} configurations of {ROBOT}, capacity included; load average {load:.2f} at the end "
         f"(`os.getloadavg`).\n\n"
         + table(["method", "configurations/s", "vs loop"], rows)
-        + f"\n\nCapacity LP (dense PIQP): new setup + solve {lp_setup * 1e6:.0f} us, "
+        + f"\n\nPIQP problems set up by the serial sweep: {setups} for {n} configurations "
+        "(the other capacity LPs and min-norm forces are certified by kept active sets).\n\n"
+        f"Capacity LP (dense PIQP): new setup + solve {lp_setup * 1e6:.0f} us, "
         f"update of its matrices + solve {lp_update * 1e6:.0f} us.\n\n"
         f"Scheduling overhead per chunk (empty task round trip): "
         f"{cluster['overhead_s'] * 1e3:.2f} ms.\n\n"
@@ -244,6 +263,7 @@ def run(quick: bool) -> Report:
         "loop": loop,
         "sweep": serial,
         "floor": floor,
+        "piqp_setups": setups,
         "lp_setup_s": lp_setup,
         "lp_update_s": lp_update,
         "cluster": cluster,

@@ -2,6 +2,7 @@
 
 import dataclasses
 import functools
+import json
 
 import numpy as np
 import pytest
@@ -66,3 +67,17 @@ def test_chunks_come_back_in_order_with_a_bounded_queue(client):
         slice, ((i,) for i in range(12)), client=client, max_in_flight=3
     )
     assert list(chunks) == [slice(None, i) for i in range(12)]
+
+
+def test_evaluate_command_on_local_workers_equals_the_serial_command(tmp_path, capsys):
+    from statics.cli.main import main
+
+    serial, remote = tmp_path / "serial.json", tmp_path / "remote.json"
+    common = ["evaluate", "--random", "150", "--seed", "4", "--no-progress"]
+    assert main([*common, "--json", str(serial)]) == 0
+    assert main([*common, "--workers", "2", "--chunk-size", "40", "--json", str(remote)]) == 0
+    a, b = (json.loads(p.read_text()) for p in (serial, remote))
+    assert a == b
+    assert 0 < sum(a["force_closure"]) < 150  # both verdicts occur
+    assert main([*common, "--workers", "0"]) == 2
+    assert "workers" in capsys.readouterr().err

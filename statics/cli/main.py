@@ -12,16 +12,19 @@ failed and the budget could not be decided. The reports (text and JSON) are in
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
 import time
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from statics import distributed
 from statics.analysis.forces import contact_forces, gravity_wrench
 from statics.analysis.quality import check_batch_size, evaluate_grasps, random_sphere_grasps
 from statics.cli.report import (
@@ -170,6 +173,10 @@ def _parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--gamma", type=float, default=0.002, help="torsional friction [m]")
     evaluate.add_argument("--edges", type=int, default=8, help="polyhedral cone edges")
     evaluate.add_argument("--json", type=Path, metavar="PATH", help="write per-grasp results")
+    evaluate.add_argument(
+        "--chunk-size", type=int, default=1024, help="grasps per chunk on a cluster"
+    )
+    _cluster_options(evaluate)
     evaluate.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     robot = commands.add_parser("robot", help="inspect a robot or a robot spec file")
     robot_commands = robot.add_subparsers(dest="robot_command", required=True)
@@ -211,10 +218,32 @@ def _sweep_parser(commands: argparse._SubParsersAction) -> None:
     sweep.add_argument("--chunk-size", type=int, default=1024, help="configurations per chunk")
     sweep.add_argument("--out", type=Path, metavar="CSV", help="write the results as CSV")
     sweep.add_argument("--plot", type=Path, metavar="PNG", help="write a plot (PNG)")
-    cluster = sweep.add_mutually_exclusive_group()
+    _cluster_options(sweep)
+    sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+
+def _cluster_options(parser: argparse.ArgumentParser) -> None:
+    cluster = parser.add_mutually_exclusive_group()
     cluster.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler (tcp://host:8786)")
     cluster.add_argument("--workers", type=int, metavar="N", help="a local Dask cluster of N")
-    sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+
+@contextlib.contextmanager
+def _dask_client(args: argparse.Namespace) -> Iterator[Any]:
+    """The Dask client of ``--scheduler`` or ``--workers`` (None for neither), closed after."""
+    client = None
+    if args.scheduler is not None:
+        client = distributed.connect(args.scheduler)
+    elif args.workers is not None:
+        client = distributed.local_client(args.workers)
+    try:
+        yield client
+    finally:
+        if client is not None:
+            cluster = client.cluster
+            client.close()
+            if cluster is not None:
+                cluster.close()
 
 
 def _picture_options(parser: argparse.ArgumentParser) -> None:
@@ -358,10 +387,24 @@ def _evaluate(args: argparse.Namespace) -> int:
         points, normals = random_sphere_grasps(args.random, args.contacts, args.seed)
         source = f"{args.random} random grasps of {args.contacts} contacts (seed {args.seed})"
     gamma = args.gamma if ContactModel.parse(args.model).has_torsion else 0.0
+    as_int("--chunk-size", args.chunk_size, 1)
     start = time.perf_counter()
-    q = evaluate_grasps(
-        points, normals, args.mu, args.model, gamma, args.edges, progress=not args.no_progress
-    )
+    with _dask_client(args) as client:
+        options = {"progress": not args.no_progress}
+        if client is None:
+            q = evaluate_grasps(points, normals, args.mu, args.model, gamma, args.edges, **options)
+        else:
+            q = distributed.evaluate_grasps_chunked(
+                points,
+                normals,
+                args.mu,
+                args.model,
+                gamma,
+                args.edges,
+                chunk_size=args.chunk_size,
+                client=client,
+                **options,
+            )
     elapsed = time.perf_counter() - start
     n = len(q.epsilon)
     closed = q.epsilon[q.force_closure]
@@ -400,7 +443,6 @@ def _sweep(args: argparse.Namespace) -> int:
     import functools
 
     import robots
-    from statics import distributed
     from statics.manipulator.budget import BudgetStatus as Status
     from statics.manipulator.sweep import BUDGET_STATUSES, hand_joint, sweep
     from statics.manipulator.trajectory import read_trajectory, write_result_csv
@@ -425,14 +467,9 @@ def _sweep(args: argparse.Namespace) -> int:
             f"{len(Q)} configurations of {', '.join(joints)} (seed {args.seed}), "
             f"{samples.in_collision} of {samples.drawn} draws in self-collision left out"
         )
-    client = None
-    if args.scheduler is not None:
-        client = distributed.connect(args.scheduler)
-    elif args.workers is not None:
-        client = distributed.local_client(args.workers)
     gamma = args.gamma if ContactModel.parse(args.model).has_torsion else 0.0
     start = time.perf_counter()
-    try:
+    with _dask_client(args) as client:
         result = sweep(
             assembly,
             Q,
@@ -448,12 +485,6 @@ def _sweep(args: argparse.Namespace) -> int:
             edges=args.edges,
             torque_aware=args.torque_aware,
         )
-    finally:
-        if client is not None:
-            cluster = client.cluster
-            client.close()
-            if cluster is not None:
-                cluster.close()
     elapsed = time.perf_counter() - start
 
     def at(i: int) -> str:

@@ -46,7 +46,7 @@ POSITIVE_MULTIPLIER = 1e-9
 #: Most solver calls between two tries of a newly learned set on the remaining problems.
 MAX_PROBE_INTERVAL = 16
 #: Active sets kept per family (the one with fewest hits leaves first).
-VERTEX_CAPACITY = 32
+VERTEX_CAPACITY = 128
 
 
 @dataclass(frozen=True)
