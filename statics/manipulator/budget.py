@@ -839,9 +839,10 @@ class _Problems:
     :data:`SAME_GRASP_TOLERANCE`; the object is fixed in the hand), each wrench is
     re-solved with PIQP's ``update``.
 
-    The LPs (torque-aware, max-margin, capacity) are set up at every configuration:
-    their matrices hold ``T(q)``, and their optimal forces are not unique, so only
-    the same setup reproduces the one-configuration budget's forces to 1e-9.
+    The torque-aware and max-margin LPs are set up at every configuration: their
+    matrices hold ``T(q)``, and their optimal forces are not unique, so only the same
+    setup reproduces the one-configuration budget's forces to 1e-9. (The capacity LPs
+    are certified vertices, unique optima: :func:`_capacities`.)
     """
 
     def __init__(self) -> None:

@@ -9,15 +9,19 @@ first configuration, ``wMo``, gives ``aMo = wMa(q_0)^-1 wMo``, and at every q
 ``wMo(q) = wMa(q) aMo`` (``replace_each=True`` places it afresh at each q
 instead, with ``robot.place_object(q)``).
 
-The budget's own steps (:mod:`statics.manipulator.budget`) run for each q,
-with the inputs validated once and one ``pin.Data``; the grasp (``oMc``, the
-grasp map and the cones) is built again only when the finger joints change
-(the object is fixed in the hand, so only ``T(q)``, ``g(q)`` and ``w_ext``
-change with the arm); the contact-force problem is set up once per chunk
-and re-solved with PIQP's ``update`` while the grasp map stays the same
-(the LPs are set up per q: their matrices hold ``T(q)``). Results are
-arrays, not N objects; ``result[i]`` is the :class:`SweepPoint` of
-configuration i, equal to ``torque_budget(robot, Q[i], result.held(i))``.
+The budget's own steps (:mod:`statics.manipulator.budget`) run with the
+inputs validated once and one ``pin.Data``: the kinematics at each q, the
+grasp (``oMc``, the grasp map and the cones) again only when the finger
+joints change (the object is fixed in the hand, so only ``T(q)``, ``g(q)``
+and ``w_ext`` change with the arm). The configurations that share a grasp
+then go through the other steps together: their min-norm forces in one
+:meth:`ContactForceSolver.solve_many` (certified active sets, the rest by
+PIQP), and their capacity LPs in batches certified by the optimal vertices
+kept so far (:mod:`statics.solvers.vertex`; the others by PIQP, whose
+vertices are kept). A certified answer is the unique optimum, the answer
+``torque_budget`` gives too. Results are arrays, not N objects;
+``result[i]`` is the :class:`SweepPoint` of configuration i, equal to
+``torque_budget(robot, Q[i], result.held(i))``.
 
 Chunks of ``chunk_size`` configurations run one after another, or on a Dask
 cluster (``client``; :mod:`statics.distributed`), whose workers build the
