@@ -44,6 +44,7 @@ from statics.manipulator.budget import (
     torque_budget,
 )
 from statics.manipulator.geometry import DetectionStatus, RigidObject
+from statics.manipulator.sweep import SWEEP_CHUNK_SIZE
 from statics.model.contacts import ContactModel
 from statics.model.grasp import box_grasp
 from statics.pictures.scenes import Camera, budget_scene, grasp_scene
@@ -174,7 +175,10 @@ def _parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--edges", type=int, default=8, help="polyhedral cone edges")
     evaluate.add_argument("--json", type=Path, metavar="PATH", help="write per-grasp results")
     evaluate.add_argument(
-        "--chunk-size", type=int, default=1024, help="grasps per chunk on a cluster"
+        "--chunk-size",
+        type=int,
+        default=distributed.DEFAULT_CHUNK_SIZE,
+        help=f"grasps per chunk on a cluster, default {distributed.DEFAULT_CHUNK_SIZE}",
     )
     _cluster_options(evaluate)
     evaluate.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -215,7 +219,12 @@ def _sweep_parser(commands: argparse._SubParsersAction) -> None:
     sweep.add_argument(
         "--replace-each", action="store_true", help="place the object afresh at every q"
     )
-    sweep.add_argument("--chunk-size", type=int, default=1024, help="configurations per chunk")
+    sweep.add_argument(
+        "--chunk-size",
+        type=int,
+        default=SWEEP_CHUNK_SIZE,
+        help=f"configurations per chunk, default {SWEEP_CHUNK_SIZE}",
+    )
     sweep.add_argument("--out", type=Path, metavar="CSV", help="write the results as CSV")
     sweep.add_argument("--plot", type=Path, metavar="PNG", help="write a plot (PNG)")
     _cluster_options(sweep)

@@ -40,7 +40,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from statics.distributed import DEFAULT_CHUNK_SIZE, chunk_slices, map_chunks
+from statics.distributed import chunk_slices, map_chunks
 from statics.exceptions import InvalidValueError, UnknownNameError
 from statics.manipulator.budget import (
     BudgetObjective,
@@ -78,6 +78,10 @@ from statics.validation import (
     read_only,
 )
 
+#: Configurations per chunk by default. Each chunk starts with empty caches of active sets
+#: (its results depend on its configurations alone, on a cluster as here), which take
+#: a few hundred configurations to fill.
+SWEEP_CHUNK_SIZE = 4096
 #: Codes of the ``status`` array: ``BUDGET_STATUSES[code]``.
 BUDGET_STATUSES = tuple(BudgetStatus)
 #: Codes of the ``capacity_status`` array: ``CAPACITY_STATUSES[code]``.
@@ -447,7 +451,7 @@ def sweep(
     *,
     replace_each: bool = False,
     capacity: bool = True,
-    chunk_size: int = DEFAULT_CHUNK_SIZE,
+    chunk_size: int = SWEEP_CHUNK_SIZE,
     progress: bool = False,
     client: Any = None,
     recipe: Callable[[], Robot] | None = None,
