@@ -87,10 +87,13 @@ class _Set:
 
 def _solve(M: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``M_i^-1 rhs_i`` for each i, and which M_i were nonsingular (the others give 0)."""
+    ok = np.ones(len(M), dtype=bool)
     try:
-        return np.linalg.solve(M, rhs[..., None])[..., 0], np.ones(len(M), dtype=bool)
+        if len(M) == 1:  # numpy's stacked solve costs more for one matrix
+            return np.linalg.solve(M[0], rhs[0])[None], ok
+        return np.linalg.solve(M, rhs[..., None])[..., 0], ok
     except np.linalg.LinAlgError:
-        out, ok = np.zeros(rhs.shape), np.ones(len(M), dtype=bool)
+        out = np.zeros(rhs.shape)
         for i in range(len(M)):
             try:
                 out[i] = np.linalg.solve(M[i], rhs[i])
@@ -149,9 +152,15 @@ def _basis(A: np.ndarray, C_R: np.ndarray, weights: np.ndarray) -> np.ndarray | 
     matrix, the rows of largest ``weights`` times their part outside the rows of ``A``
     first (a pivoted QR); None if ``[A; C_R]`` has rank < n."""
     p, n = A.shape
-    Q_A = np.linalg.qr(A.T)[0] if p else np.zeros((n, 0))
-    outside = C_R - (C_R @ Q_A) @ Q_A.T  # the rows' parts orthogonal to the rows of A
-    R, pivots = scipy.linalg.qr((weights[:, None] * outside).T, mode="r", pivoting=True)
+    outside = C_R  # the rows' parts orthogonal to the rows of A:
+    if p:  # C_R (I - A^T (A A^T)^-1 A), A of full row rank (else no vertex)
+        try:
+            outside = C_R - (C_R @ A.T) @ np.linalg.solve(A @ A.T, A)
+        except np.linalg.LinAlgError:
+            return None
+    R, pivots = scipy.linalg.qr(
+        (weights[:, None] * outside).T, mode="r", pivoting=True, check_finite=False
+    )
     diagonal = np.abs(np.diag(R))
     if len(diagonal) < n - p or diagonal[n - p - 1] <= 1e-9 * max(diagonal[0], 1e-300):
         return None
