@@ -24,8 +24,9 @@ the whole set.
 Memory: the peak of the memory allocated while ``evaluate_grasps`` runs
 (``tracemalloc``, which sees numpy's arrays), the input arrays not counted
 (given beside it). Peak memory comes from the batch arrays (built in chunks
-of ``BATCH_CHUNK`` grasps) and the results, not from the per-grasp search,
-which keeps one hull at a time; so N = 10^5 and 10^6 are measured on grasps
+of ``BATCH_CHUNK`` grasps) and the results, not from the search, which settles
+ranks, proofs of no force closure and starts for ``SEARCH_BLOCK`` grasps at a
+time and keeps one hull at a time; so N = 10^5 and 10^6 are measured on grasps
 the search settles at once (all four contacts at one point: rank 4), and the
 same count of random grasps is checked to peak alike.
 """

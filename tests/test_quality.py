@@ -283,20 +283,20 @@ def test_soft_grasp_epsilon_equals_the_full_hull(rng):
 
 
 def test_search_falls_back_to_merging_when_the_incremental_hull_fails(monkeypatch):
-    """Four point contacts whose Linf set has the origin on its boundary: adding support
-    points to the hull without merging hits a qhull topology error; the search rebuilds
-    with qhull's merging and still gives the explicit sum's answer (0, not interior)."""
+    """Four point contacts with 5-edge cones, in force closure: after support points are
+    added to the hull without merging, one of them lies outside a facet; the search
+    rebuilds with qhull's merging and still gives the explicit sum's epsilon."""
     points = [
-        [-0.01113688966647143, -0.04084940385554854, -0.02659503512317926],
-        [0.03895004452817679, -0.020523190464957, -0.02370005663267797],
-        [0.01466217005725883, 0.01567701187782181, 0.0451580786548172],
-        [-0.04812793060647958, -0.00360780297817975, -0.01306468726026473],
+        [0.012007555038637794, 0.03554444793293877, -0.03305163903858157],
+        [-0.04152409071561958, 0.011055222085864982, -0.025564271060861465],
+        [0.043425079717942384, -0.017932744177230574, 0.017107867715304342],
+        [0.017011687578372108, -0.04641902338258473, -0.007475075514194698],
     ]
     normals = [
-        [0.9640197867643902, 1.4002083687204823, -0.42565965686636253],
-        [-0.2887873997724355, 0.18848758954369446, 0.3939529339935207],
-        [-0.5197895916876606, -1.2084901744547634, -1.0465108132914789],
-        [0.3746282114064554, 0.16353712867918413, -0.01677779930026868],
+        [0.09996933337975217, -0.9662015134575324, 0.16977388978253594],
+        [1.9030373829958638, -0.42974364872118775, 0.6034115982847522],
+        [-0.48121081404411975, 0.3383977932950798, 0.14442255124751036],
+        [-0.45282184893070654, 1.180546967340423, 0.02012801746014009],
     ]
     grasp = Grasp.from_points_normals(points, normals, "point", 0.5)
     rebuilds = []
@@ -307,10 +307,10 @@ def test_search_falls_back_to_merging_when_the_incremental_hull_fails(monkeypatc
         merge(self)
 
     monkeypatch.setattr(q._GrowingHull, "_merge", counted_merge)
-    result = ferrari_canny(grasp, "Linf", edges=4)
+    result = ferrari_canny(grasp, "Linf", edges=5)
     assert rebuilds, "the incremental hull did not fail: the case no longer tests the fallback"
-    assert abs(explicit_linf_epsilon(grasp, 4, result.length)) < 1e-12
-    assert result.value == 0.0 and result.status is QualityStatus.ORIGIN_NOT_INTERIOR
+    assert result.status is QualityStatus.OK
+    assert result.value == pytest.approx(explicit_linf_epsilon(grasp, 5, result.length), abs=1e-12)
 
 
 def test_linf_bounds_and_closure(rng):
@@ -401,6 +401,56 @@ def test_batch_evaluation_equals_one_by_one(model, length, rng):
         assert batch.length[i] == pytest.approx(epsilon.length, abs=1e-15)
         assert batch.sigma_min[i] == pytest.approx(sigma_min(grasp, length), abs=1e-12)
         assert batch.isotropy[i] == pytest.approx(isotropy(grasp, length), abs=1e-12)
+
+
+def test_batch_equals_the_full_hull_and_the_lp(rng):
+    """200 grasps like the benchmark's (4 soft fingers, 8 edges, about half in force
+    closure): the verdicts equal the LP's, the epsilons one qhull hull of all 64 wrenches;
+    the Frank-Wolfe screen settles most grasps that are not in force closure."""
+    p, normals = random_contacts(rng, 200, 4, noise=0.35)
+    batch = evaluate_grasps(p, normals, mu=0.5, gamma=0.005, edges=8)
+    assert 50 < batch.force_closure.sum() < 150
+    for i in range(200):
+        grasp = Grasp.from_points_normals(p[i], normals[i], "soft", 0.5, 0.005)
+        assert batch.force_closure[i] == bool(force_closure(grasp, 8))
+        W = grasp.primitive_wrenches(8).copy()
+        W[3:] /= batch.length[i]
+        full = -ConvexHull(W.T).equations[:, -1].max()
+        if batch.force_closure[i]:
+            assert batch.epsilon[i] == pytest.approx(full, abs=1e-12)
+        else:
+            assert batch.epsilon[i] == 0.0 and full <= q.EPSILON_TOLERANCE
+    W_L = np.stack(
+        [
+            Grasp.from_points_normals(a, b, "soft", 0.5, 0.005).primitive_wrenches(8)
+            / np.r_[np.ones(3), np.full(3, L)][:, None]
+            for a, b, L in zip(p, normals, batch.length)
+        ]
+    )
+    separated = q._separated(np.ascontiguousarray(W_L.transpose(0, 2, 1)), 100)
+    assert not np.any(separated & batch.force_closure)
+    assert separated.sum() > 0.7 * (~batch.force_closure).sum()
+
+
+def test_separation_proofs_hold_on_the_boundary(rng):
+    """Wrench sets with the origin on their boundary (one coordinate of every point >= 0,
+    a face through the origin) or just inside or outside it: a set is called separated
+    only when a direction u with h(u) <= EPSILON_TOLERANCE exists (full hull), never when
+    the origin is strictly inside."""
+    clouds, inside = [], []
+    for trial in range(60):
+        points = rng.normal(size=(int(rng.integers(12, 40)), 6))
+        shift = [0.0, -1e-9, 1e-9, -0.05, 0.05][trial % 5]
+        points[:, 0] = np.abs(points[:, 0]) + shift
+        points[: 6 + trial % 3, 0] = shift  # a face of the set lies in w_0 = shift
+        clouds.append(points)
+        inside.append(-ConvexHull(points).equations[:, -1].max() > q.EPSILON_TOLERANCE)
+    for points, strictly_inside in zip(clouds, inside):
+        separated = q._separated(points[None], 200)[0]
+        if separated:
+            assert not strictly_inside
+    assert any(inside) and not all(inside)
+    assert any(q._separated(points[None], 200)[0] for points in clouds)
 
 
 def test_chunked_evaluation_equals_unchunked(rng):

@@ -26,9 +26,9 @@ Both are computed by the expanding polytope algorithm (EPA, as in GJK
 penetration depth) on the support function
 ``h(u) = sum_i max(0, max_j u . w_ij)`` (O(k g) per direction; L1 is the case
 of one summand, the union, without the origin), never enumerating the
-``g^k`` sums of Linf: keep a set S of vertices of P, take the facets of
-conv(S) closest to the origin, add the support points of P along their
-normals, and stop when the closest facet is a supporting hyperplane of P.
+``g^k`` sums of Linf: keep a set S of vertices of P, take the EPA_BATCH
+facets of conv(S) closest to the origin, add the support points of P along
+their normals, and stop when the closest facet is a supporting hyperplane of P.
 Every facet of conv(S) bounds epsilon: the smallest offset from below (conv(S)
 is inside P), ``min_f h(u_f)`` over the unit facet normals from above; the
 search stops when the two meet (within 1e-12), which makes the offset exactly
@@ -37,20 +37,37 @@ the origin is not strictly inside P. Every step adds a vertex of P, so it ends
 after at most vert(P) steps, and vert(P) is polynomial in k: O(m^5) in 6-D for
 m pairwise non-parallel edge directions of the summands, m <= k (n + 1) for
 n-edge cones (Gritzmann and Sturmfels, 1993), where the explicit sum has
-``g^k`` points. The vertices are known by their generator indices (one per
-summand), and each step adds the new ones to qhull's hull of S instead of
-rebuilding it. L1 of 4 soft fingers with 8 edges (64 wrenches): one hull of
-about 11 points and 2 additions per grasp, S ends near 20 points, where the
-hull of all 64 has about 3,900 facets and takes 5-8x longer. Linf of the same
-grasps: S of 50-100 points, about 9 additions, about 20 ms, where hulls of the
-explicit sum take 40 s.
+``g^k`` points. S starts as the support points along the 7 vertex directions
+of a regular simplex (completed, where they span less than R^6, by support
+points along the normals of their affine hull). The vertices are known by their
+generator indices (one per summand), and each step adds the new ones to qhull's
+hull of S instead of rebuilding it. L1 of 4 soft fingers with 8 edges (64
+wrenches) in force closure: a first hull of 7 points, about 5 additions, S ends
+near 19 points and 330 facets, where the hull of all 64 has about 4,300 facets
+and takes 4-5x as long. (From the 12 support points along ``+-e_i`` S ends
+near 22 points and 480 facets, and the search takes 1.2x as long.) Linf of the
+same grasps: S of 30-60 points, about 12 additions, 20-40 ms, where hulls of
+the explicit sum take 40 s.
+
+:func:`evaluate_grasps` first settles, for SEARCH_BLOCK grasps at a time, what
+needs no hull: the ranks (SVD); a proof that the origin is not strictly inside
+``conv(W)``, from SEPARATION_ITERATIONS Frank-Wolfe steps toward the point x of
+``conv(W)`` closest to the origin (a direction ``u = -x / |x|`` with
+``h(u) <= EPSILON_TOLERANCE``), which settles 85-90 % of the benchmark's grasps
+that are not in force closure; and the simplex support points, whose span also
+rules out a flat set. The search then runs on the others only. On the
+benchmark's grasps (about half in force closure) that is about 0.8 ms per grasp
+on a 2-core machine, 1.4-1.5x the throughput of searching every grasp from
+``+-e_i``, and qhull's hulls and additions take about 70 % of it.
 """
 
 from __future__ import annotations
 
 import enum
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -63,7 +80,7 @@ from statics.model.cones import DEFAULT_EDGES, ConeApproximation, polyhedral_con
 from statics.model.contacts import ContactModel, tangent_frames
 from statics.model.grasp import Grasp
 from statics.model.spatial import wrench_adjoints
-from statics.solvers import highs_lp, numerical_rank, rank_from_singular_values
+from statics.solvers import RANK_TOLERANCE, highs_lp, numerical_rank, rank_from_singular_values
 from statics.validation import as_array, as_int, as_real
 
 #: Epsilons at or below this [N] count as zero: the origin is not strictly inside.
@@ -73,7 +90,11 @@ HULL_TOLERANCE = 1e-9
 #: evaluate_grasps builds grasp maps, primitive wrenches and singular values in chunks of this size.
 BATCH_CHUNK = 10_000
 #: Support points are added along the normals of this many closest facets per step.
-EPA_BATCH = 8
+EPA_BATCH = 4
+#: Frank-Wolfe steps of evaluate_grasps' search for a direction that proves no force closure.
+SEPARATION_ITERATIONS = 100
+#: evaluate_grasps settles ranks, separations and search starts of this many grasps at a time.
+SEARCH_BLOCK = 256
 
 
 class WrenchNorm(Choice):
@@ -281,7 +302,7 @@ def _epsilon_l1(W: np.ndarray) -> tuple[float, QualityStatus, int, int, str]:
     facets, message. The expanding-polytope search with one summand: exact, and
     several times faster than the full hull, since it builds the hull of the points
     near the origin's closest facets only."""
-    return _epsilon_linf(W.T[None])
+    return next(_epsilon_l1_batch(W[None], 0))
 
 
 def _volume_l1(W: np.ndarray) -> tuple[float, QualityStatus, int, int, str]:
@@ -309,16 +330,31 @@ def _support(blocks: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np
     return heights, best.T
 
 
-class _SupportSet:
-    """Vertices of P found so far, each known by its generator indices (one per summand),
+class _Vertices(Protocol):
+    """The vertices of a wrench set P found so far, each known by its generator indices,
     so that a vertex found again is recognised without comparing coordinates."""
+
+    def support(self, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``h(u)`` (q,) along ``directions`` (q, 6), and the indices of the support points."""
+        ...
+
+    def new_points(self, best: np.ndarray) -> np.ndarray:
+        """The points (p, 6) of the indices ``best`` not found before; now they are."""
+        ...
+
+
+class _SupportSet:
+    """Vertices of the Minkowski sum of ``conv(blocks[i])`` (k, g, 6): one generator index
+    per summand (rows of k indices)."""
 
     def __init__(self, blocks: np.ndarray) -> None:
         self.blocks = blocks
         self.keys: set[tuple[int, ...]] = set()
 
+    def support(self, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return _support(self.blocks, directions)
+
     def new_points(self, best: np.ndarray) -> np.ndarray:
-        """The support points (p, 6) of the index rows ``best`` (q, k) not seen before."""
         fresh = []
         for row in best.tolist():
             key = tuple(row)
@@ -329,24 +365,44 @@ class _SupportSet:
         return self.blocks[np.arange(self.blocks.shape[0]), rows].sum(axis=1)
 
 
-def _spanning_support_points(blocks: np.ndarray) -> tuple[np.ndarray, _SupportSet]:
-    """Vertices S of P whose affine hull is R^6 (P must be 6-D), and the set that knows
-    them: start from the axes and query the normals of the current affine hull, which
-    adds a dimension each round."""
-    found = _SupportSet(blocks)
-    S = found.new_points(_support(blocks, np.vstack([np.eye(6), -np.eye(6)]))[1])
+class _PointSet:
+    """Vertices of ``conv(points)`` (g, 6), the L1 wrench set: one point index each."""
+
+    def __init__(self, points: np.ndarray) -> None:
+        self.points = points
+        self.found = np.zeros(len(points), dtype=bool)
+
+    def support(self, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        values = directions @ self.points.T
+        best = values.argmax(axis=1)
+        return values[np.arange(len(best)), best], best
+
+    def new_points(self, best: np.ndarray) -> np.ndarray:
+        fresh = np.zeros(len(self.points), dtype=bool)
+        fresh[best] = True
+        fresh &= ~self.found
+        self.found |= fresh
+        return self.points[fresh]
+
+
+def _spanning(found: _Vertices, S: np.ndarray) -> np.ndarray:
+    """Vertices S of a 6-D set P completed to an affine hull R^6 by the support points
+    along the normals of their affine hull, which adds a dimension each round."""
     for _ in range(6):
         _, s, Vt = np.linalg.svd(S - S[0])
         dim = rank_from_singular_values(s)
         if dim == 6:
             break
         normals = np.vstack([Vt[dim:], -Vt[dim:]])
-        S = np.vstack([S, found.new_points(_support(blocks, normals)[1])])
-    return S, found
+        S = np.vstack([S, found.new_points(found.support(normals)[1])])
+    return S
 
 
-def _epsilon_linf(blocks: np.ndarray) -> tuple[float, QualityStatus, int, int, str]:
-    """Epsilon of the Minkowski sum P of ``conv(blocks[i])`` (k, g, 6) by EPA.
+def _expand(
+    found: _Vertices, S: np.ndarray, rank: int
+) -> tuple[float, QualityStatus, int, int, str]:
+    """Epsilon of the 6-D set P by EPA from its vertices S (affine hull R^6): value,
+    status, rank, facets, message.
 
     The facets of conv(S), which is inside P, bound epsilon: ``lower``, the smallest
     facet offset, from below; ``upper = min_f h(u_f)`` over the unit facet normals
@@ -354,18 +410,12 @@ def _epsilon_linf(blocks: np.ndarray) -> tuple[float, QualityStatus, int, int, s
     ``upper <= EPSILON_TOLERANCE`` (no force closure: the exact negative value is
     not needed).
     """
-    rank = numerical_rank(blocks.reshape(-1, 6))
-    if rank < 6:
-        return 0.0, QualityStatus.RANK_DEFICIENT, rank, 0, ""
-    if numerical_rank((blocks - blocks[:, :1]).reshape(-1, 6)) < 6:  # P is flat
-        return 0.0, QualityStatus.ORIGIN_NOT_INTERIOR, rank, 0, ""
-    S, found = _spanning_support_points(blocks)
     tolerance = 1e-12 * max(1.0, np.abs(S).max())
     try:
         hull = _GrowingHull(S)
         while True:
             normals, offsets = hull.equations[:, :-1], -hull.equations[:, -1]
-            heights, best = _support(blocks, normals)
+            heights, best = found.support(normals)
             lower, upper = offsets.min(), heights.min()
             if upper <= EPSILON_TOLERANCE or upper - lower <= tolerance:
                 break
@@ -382,6 +432,116 @@ def _epsilon_linf(blocks: np.ndarray) -> tuple[float, QualityStatus, int, int, s
     if epsilon <= EPSILON_TOLERANCE:
         return 0.0, QualityStatus.ORIGIN_NOT_INTERIOR, rank, len(offsets), ""
     return epsilon, QualityStatus.OK, rank, len(offsets), ""
+
+
+def _simplex_directions() -> np.ndarray:
+    """The 7 unit vertex directions (7, 6) of a regular simplex centred at the origin
+    (pairwise dot products -1/6), one of them along ``(1, ..., 1)``."""
+    vertices = np.vstack([np.eye(6), np.full(6, (1.0 - np.sqrt(7.0)) / 6.0)])
+    vertices -= vertices.mean(axis=0)
+    return -vertices / np.linalg.norm(vertices, axis=1, keepdims=True)
+
+
+#: The EPA starts from the support points along these directions (fewer hull facets
+#: to grow than from the 12 coordinate directions +-e_i).
+_START = _simplex_directions()
+
+
+def _epsilon_linf(blocks: np.ndarray) -> tuple[float, QualityStatus, int, int, str]:
+    """Epsilon of the Minkowski sum P of ``conv(blocks[i])`` (k, g, 6) by EPA, from the
+    support points along ``_START``: value, status, rank, facets, message."""
+    rank = numerical_rank(blocks.reshape(-1, 6))
+    if rank < 6:
+        return 0.0, QualityStatus.RANK_DEFICIENT, rank, 0, ""
+    if numerical_rank((blocks - blocks[:, :1]).reshape(-1, 6)) < 6:  # P is flat
+        return 0.0, QualityStatus.ORIGIN_NOT_INTERIOR, rank, 0, ""
+    found = _SupportSet(blocks)
+    S = _spanning(found, found.new_points(found.support(_START)[1]))
+    return _expand(found, S, rank)
+
+
+def _ranks(s: np.ndarray) -> np.ndarray:
+    """:func:`rank_from_singular_values` of each row of ``s`` (n, r), descending."""
+    return (s > RANK_TOLERANCE * s[:, :1]).sum(axis=1)
+
+
+def _separated(points: np.ndarray, iterations: int) -> np.ndarray:
+    """Which wrench sets ``conv(points[n])`` (m, g, 6) are proven not to hold the origin
+    strictly inside (m,).
+
+    Frank-Wolfe steps toward the point x of the set closest to the origin (Gilbert's
+    algorithm): ``x <- x + t (w_j - x)``, ``j = argmin_j w_j . x``, t minimising |x|,
+    run on the products ``w_j . x`` (updated through the Gram matrix ``w_i . w_j``).
+    An iterate is a proof when ``u = -x / |x|`` separates:
+    ``h(u) = -min_j w_j . x / |x| <= EPSILON_TOLERANCE``, checked again on the
+    products of x itself (the updated ones carry round-off).
+    """
+    rows = np.arange(len(points))
+    gram = points @ points.transpose(0, 2, 1)  # (m, g, g)
+    squares = np.einsum("mjj->mj", gram)  # |w_j|^2
+    x = points.mean(axis=1)
+    dots = gram.mean(axis=2)  # w_j . x
+    xx = dots.mean(axis=1)  # |x|^2
+    witness, proven = np.zeros_like(x), np.zeros(len(points), dtype=bool)
+    for _ in range(iterations):
+        j = dots.argmin(axis=1)
+        low = dots[rows, j]
+        new = ~proven & (xx > 0.0) & (low >= -EPSILON_TOLERANCE * np.sqrt(np.maximum(xx, 0.0)))
+        witness[new] = x[new]
+        proven |= new
+        gap = low - xx  # (w_j - x) . x
+        span = squares[rows, j] - 2.0 * low + xx  # |w_j - x|^2
+        t = np.clip(-gap / np.where(span > 0.0, span, 1.0), 0.0, 1.0)
+        dots = (1.0 - t)[:, None] * dots + t[:, None] * gram[rows, j]
+        xx = xx + t * (2.0 * gap + t * span)
+        x = x + t[:, None] * (points[rows, j] - x)
+    norm = np.sqrt(np.einsum("mi,mi->m", witness, witness))
+    lowest = np.einsum("mgi,mi->mg", points, witness).min(axis=1)
+    return proven & (norm > 0.0) & (lowest >= -EPSILON_TOLERANCE * norm)
+
+
+def _epsilon_l1_batch(
+    W: np.ndarray, iterations: int
+) -> Iterator[tuple[float, QualityStatus, int, int, str]]:
+    """Epsilon of ``conv(columns of W[n])`` (n, 6, g, torques scaled) for n grasps,
+    SEARCH_BLOCK grasps at a time: value, status, rank, facets, message each."""
+    for start in range(0, len(W), SEARCH_BLOCK):
+        yield from _epsilon_l1_block(W[start : start + SEARCH_BLOCK], iterations)
+
+
+def _epsilon_l1_block(
+    W: np.ndarray, iterations: int
+) -> Iterator[tuple[float, QualityStatus, int, int, str]]:
+    """:func:`_epsilon_l1_batch` of one block. For all its grasps at once: ranks,
+    ``iterations`` steps of :func:`_separated`, the support points along ``_START``
+    and whether they span R^6 (if they do, the set is not flat); then, for each grasp
+    still undecided, the EPA of the module docstring.
+    """
+    n = len(W)
+    rank = _ranks(np.linalg.svd(W, compute_uv=False))
+    points = W.transpose(0, 2, 1)
+    separated = np.zeros(n, dtype=bool)
+    full = np.flatnonzero(rank == 6)
+    separated[full] = _separated(points[full], iterations)
+    undecided = np.flatnonzero((rank == 6) & ~separated)
+    start = np.zeros((n, len(_START)), dtype=int)
+    start[undecided] = np.einsum("qi,nig->nqg", _START, W[undecided]).argmax(axis=2)
+    corners = np.take_along_axis(points[undecided], start[undecided, :, None], axis=1)
+    spans = np.zeros(n, dtype=bool)
+    edges = corners[:, 1:] - corners[:, :1]
+    spans[undecided] = _ranks(np.linalg.svd(edges, compute_uv=False)) == 6
+    rest = undecided[~spans[undecided]]
+    flat = np.zeros(n, dtype=bool)
+    flat[rest] = _ranks(np.linalg.svd(W[rest] - W[rest, :, :1], compute_uv=False)) < 6
+    for i, r in enumerate(rank.tolist()):
+        if r < 6:
+            yield 0.0, QualityStatus.RANK_DEFICIENT, r, 0, ""
+        elif separated[i] or flat[i]:
+            yield 0.0, QualityStatus.ORIGIN_NOT_INTERIOR, r, 0, ""
+        else:
+            found = _PointSet(points[i])
+            S = found.new_points(start[i])
+            yield _expand(found, S if spans[i] else _spanning(found, S), r)
 
 
 def _contact_blocks(
@@ -583,8 +743,10 @@ def evaluate_grasps(
     ``points`` (N, k, 3) [m] and inward ``normals`` (N, k, 3), one friction
     model for all contacts, inner cones with ``edges`` edges. Grasp maps,
     primitive wrenches and singular values are built in batch, ``chunk``
-    grasps at a time (memory O(chunk), results equal for any chunk); the
-    epsilon search runs per grasp, and decides force closure too (epsilon L1 > 0).
+    grasps at a time (memory O(chunk), results equal for any chunk); ranks,
+    proofs of no force closure and search starts for blocks of them (module
+    docstring); the epsilon search runs per grasp still undecided, and decides
+    force closure too (epsilon L1 > 0).
     Equal to one-by-one :func:`force_closure` and :func:`ferrari_canny` on
     ``Grasp.from_points_normals(...)``.
     """
@@ -612,8 +774,10 @@ def evaluate_grasps(
         W_L[:, 3:] *= (1.0 / lengths[part])[:, None, None]  # _scale_torques, in place
         s = _singular_values(_scale_torques(G, lengths[part]))
         sigma[part], iso[part] = s[:, -1], s[:, -1] / s[:, 0]
-        for i, W_i in enumerate(W_L, start):
-            epsilon[i], status, *_ = _epsilon_l1(W_i)
+        for i, (value, status, *_) in enumerate(
+            _epsilon_l1_batch(W_L, SEPARATION_ITERATIONS), start
+        ):
+            epsilon[i] = value
             statuses.append(status)
             if progress and (i + 1 == n or (i + 1) % max(1, n // 100) == 0):
                 _progress(i + 1, n)
