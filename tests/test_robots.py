@@ -230,7 +230,7 @@ def test_pads_facing_away_from_each_other_are_refused_as_an_inside_grasp(assembl
     normals = np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
     points = 0.02 * normals
     rotations = tangent_frames(normals)
-    outward = [pin.SE3(R, p) for R, p in zip(rotations, points)]
+    outward = np.array([pin.SE3(R, p).homogeneous for R, p in zip(rotations, points)])
     contacts = [
         statics.Contact.from_point_normal(p, n, "soft", 0.5, 0.005) for p, n in zip(points, normals)
     ]
@@ -240,7 +240,9 @@ def test_pads_facing_away_from_each_other_are_refused_as_an_inside_grasp(assembl
     assert error.value.value == pytest.approx(-0.04, abs=1e-15)
     # The same pads turned to face each other hold a 40 mm cube.
     inward = tangent_frames(-normals)
-    facing = robots.placement.place_box(tips, [pin.SE3(R, p) for R, p in zip(inward, points)])
+    facing = robots.placement.place_box(
+        tips, np.array([pin.SE3(R, p).homogeneous for R, p in zip(inward, points)])
+    )
     np.testing.assert_allclose(facing.shape.size, 0.04, atol=1e-15)
 
 
