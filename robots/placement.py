@@ -396,16 +396,18 @@ def placed_contacts(
     fpc = np.array([tip.radius for tip in tips])[:, None] * fRc[:, :, 2]
     _read_only(wRc, wpc, oRc, opc, fRc, fpc)
     return tuple(
-        trusted(
-            PlacedContact,
-            frame=tip.frame,
-            frame_id=int(tip.frame_id),
-            name=tip.name,
-            p_world=wpc[i],
-            n_world=wRc[i, :, 2],
-            **{_FMC: (fRc[i], fpc[i]), _OMC: (oRc[i], opc[i])},
-        )
-        for i, tip in enumerate(tips)
+        [
+            trusted(
+                PlacedContact,
+                frame=tip.frame,
+                frame_id=int(tip.frame_id),
+                name=tip.name,
+                p_world=p,
+                n_world=n,
+                **{_FMC: (fR, fp), _OMC: (oR, op)},
+            )
+            for tip, p, n, fR, fp, oR, op in zip(tips, wpc, wRc[:, :, 2], fRc, fpc, oRc, opc)
+        ]
     )
 
 
