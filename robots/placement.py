@@ -295,7 +295,8 @@ def place_object(
     tips = [by_name[name] for name in names]
     data = thread_data(assembly.model)
     pin.framesForwardKinematics(assembly.model, data, q)
-    wMf = np.array([data.oMf[tip.frame_id].homogeneous for tip in tips])
+    oMf = data.oMf
+    wMf = np.array([oMf[tip.frame_id].homogeneous for tip in tips])
     if all(tip.kind is ContactKind.SPHERE for tip in tips):
         return place_sphere(tips, wMf)
     return place_box(tips, wMf)
