@@ -36,7 +36,6 @@ again; user input is checked in :func:`place_object` and :func:`fit_sphere`.
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import math
 from collections.abc import Sequence
 from typing import Protocol
@@ -47,6 +46,7 @@ import pinocchio as pin
 
 from robots.fingertips import ContactKind, Fingertip
 from statics.exceptions import InvalidValueError, UnknownNameError
+from statics.model.contacts import unit_tangent_frames
 from statics.scratch import thread_data
 from statics.types import FingerContact, HeldObject
 from statics.validation import PoseField, as_array, check_robot, frozen_dataclass, trusted
@@ -119,21 +119,6 @@ class ObjectPlacement(HeldObject):
 
     shape: Sphere | Box | None = None
     fit_rms: float = 0.0
-
-
-def _pose_slot(cls: type, name: str) -> str:
-    """Where the :class:`PoseField` ``name`` of ``cls`` keeps its read-only ``(R, p)``: the
-    key under which :func:`statics.validation.trusted` stores a computed pose, as the
-    field's own setter would after validating it."""
-    field: PoseField = inspect.getattr_static(cls, name)
-    return field.slot
-
-
-_FMC, _OMC, _WMO = (
-    _pose_slot(FingerContact, "fMc"),
-    _pose_slot(PlacedContact, "oMc"),
-    _pose_slot(HeldObject, "wMo"),
-)
 
 
 def fit_sphere(points: npt.ArrayLike) -> tuple[np.ndarray, float, float]:
@@ -337,21 +322,6 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return products[..., :3] - products[..., 3:]
 
 
-def unit_tangent_frames(z: np.ndarray) -> np.ndarray:
-    """Rotations (k, 3, 3) whose z columns are the finite unit normals ``z`` (k, 3).
-
-    The axes of :func:`statics.model.contacts.tangent_frames`: x is the world axis
-    e_j least aligned with z (the first such, on ties) made orthogonal to it,
-    ``x = (e_j - z_j z) / |e_j - z_j z|``, and ``y = z x x``.
-    """
-    seed = _AXES.take(np.abs(z).argmin(axis=1), axis=0)
-    x = seed - (seed * z).sum(axis=1, keepdims=True) * z
-    x /= np.sqrt((x * x).sum(axis=1, keepdims=True))
-    frames = np.empty((len(z), 3, 3))
-    frames[:, :, 0], frames[:, :, 1], frames[:, :, 2] = x, cross(z, x), z
-    return frames
-
-
 def circle_through(points: np.ndarray) -> tuple[np.ndarray, float]:
     """Centre (3,) and radius of the circle through three points (3, 3).
 
@@ -405,7 +375,8 @@ def placed_contacts(
                 name=tip.name,
                 p_world=p,
                 n_world=n,
-                **{_FMC: (fR, fp), _OMC: (oR, op)},
+                fMc=(fR, fp),
+                oMc=(oR, op),
             )
             for tip, p, n, fR, fp, oR, op in zip(tips, wpc, wRc[:, :, 2], fRc, fpc, oRc, opc)
         ]
@@ -429,7 +400,7 @@ def object_placement(
         description=description,
         shape=shape,
         fit_rms=fit_rms,
-        **{_WMO: (wRo, wpo)},
+        wMo=(wRo, wpo),
     )
 
 

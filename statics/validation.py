@@ -329,11 +329,26 @@ def read_only(value: npt.ArrayLike) -> np.ndarray:
 def trusted(cls: type[_T], **fields: Any) -> _T:
     """An instance of the frozen dataclass ``cls`` from fields the library has just made
     valid (fresh read-only arrays...): equal to ``cls(**fields)`` but without running its
-    ``__init__`` and ``__post_init__`` (the hot paths of re-solves). Not for fields with
-    descriptors (``PoseField``)."""
+    ``__init__`` and ``__post_init__`` (the hot paths of re-solves). A :class:`PoseField`
+    is given as its read-only ``(R, p)`` arrays, the form the field keeps."""
     instance = object.__new__(cls)
-    instance.__dict__.update(fields)
+    slots = _POSE_SLOTS.get(cls) or _POSE_SLOTS.setdefault(cls, _pose_slots(cls))
+    instance.__dict__.update({slots.get(name, name): value for name, value in fields.items()})
     return instance
+
+
+def _pose_slots(cls: type) -> dict[str, str]:
+    """Where each :class:`PoseField` of ``cls`` keeps its ``(R, p)``: name -> key."""
+    return {
+        name: value.slot
+        for klass in reversed(cls.__mro__)
+        for name, value in vars(klass).items()
+        if isinstance(value, PoseField)
+    }
+
+
+#: :func:`_pose_slots` of the classes :func:`trusted` has built.
+_POSE_SLOTS: dict[type, dict[str, str]] = {}
 
 
 class PoseField:

@@ -13,7 +13,7 @@ import robots
 from robots import placement as P
 from robots.fingertips import ContactKind
 from statics.exceptions import InvalidValueError
-from statics.model.contacts import tangent_frames
+from statics.model.contacts import tangent_frames, unit_tangent_frames
 
 TOL = 1e-12
 
@@ -180,14 +180,22 @@ def test_the_placement_hands_out_read_only_arrays_and_fresh_poses(assemblies):
     assert contact.oMc.rotation[2, 2] != 0.0
 
 
-def test_unit_tangent_frames_are_tangent_frames(rng):
+def test_unit_tangent_frames_follow_the_axis_rule(rng):
+    """z the normal, x from the first world axis least aligned with it (ties included),
+    right-handed and orthonormal: each frame built here with np.cross, one by one."""
     normals = rng.normal(size=(200, 3))
     ties = np.array(
         [[1, 0, 0], [0, -1, 0], [0, 0, 1], [1, 1, 0], [0, 1, -1], [1, 0, 1], [1, 1, 1], [-1, 1, 1]]
     )
     normals = np.vstack([normals, ties])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    np.testing.assert_allclose(P.unit_tangent_frames(normals), tangent_frames(normals), atol=1e-15)
+    frames = unit_tangent_frames(normals)
+    for z, R in zip(normals, frames):
+        axis = np.eye(3)[int(np.argmin(np.abs(z)))]
+        x = axis - (axis @ z) * z
+        x /= np.linalg.norm(x)
+        np.testing.assert_allclose(R, np.column_stack([x, np.cross(z, x), z]), atol=1e-15)
+    np.testing.assert_allclose(frames, tangent_frames(normals), atol=1e-15)
 
 
 def test_cross_is_numpys(rng):

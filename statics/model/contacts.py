@@ -134,7 +134,13 @@ def tangent_frames(normals: npt.ArrayLike) -> np.ndarray:
         first = tuple(int(i) for i in np.argwhere(length[..., 0] < NORMAL_TOLERANCE)[0])
         label = f"normals[{', '.join(map(str, first))}]" if first else "normal"
         raise InvalidValueError(label, n[first], "a non-zero vector")
-    z = n / length
+    return unit_tangent_frames(n / length)
+
+
+def unit_tangent_frames(z: np.ndarray) -> np.ndarray:
+    """:func:`tangent_frames` of finite unit normals ``z`` (..., 3) the caller has just
+    computed (no checks): x is the world axis ``e_j`` least aligned with z made
+    orthogonal to it, ``x = (e_j - z_j z) / |e_j - z_j z|``, and ``y = z x x``."""
     seed_axis = _EYE3[np.argmin(np.abs(z), axis=-1)]
     x = seed_axis - np.sum(seed_axis * z, axis=-1, keepdims=True) * z
     x /= np.linalg.norm(x, axis=-1, keepdims=True)
