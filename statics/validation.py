@@ -326,11 +326,11 @@ def read_only(value: npt.ArrayLike) -> np.ndarray:
     return array
 
 
-def trusted(cls: type[_T], **fields: Any) -> _T:
+def trusted(cls: type[_T], fields: dict[str, Any]) -> _T:
     """An instance of the frozen dataclass ``cls`` from fields the library has just made
     valid (fresh read-only arrays...): equal to ``cls(**fields)`` but without running its
-    ``__init__`` and ``__post_init__`` (the hot paths of re-solves). Not for fields with
-    descriptors (``PoseField``)."""
+    ``__init__`` and ``__post_init__`` (the hot paths of re-solves; a dict, not keywords,
+    costs less to pass). Not for fields with descriptors (``PoseField``)."""
     instance = object.__new__(cls)
     instance.__dict__.update(fields)
     return instance

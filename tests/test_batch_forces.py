@@ -58,8 +58,8 @@ def test_a_candidate_from_another_wrench_fails_its_certificate(rng):
     qp = ContactForceSolver(grasp, edges=8)
     cache = qp._active_sets
     w_a, w_b = np.array([0, 0, -3.0, 0, 0, 0]), np.array([2.0, -1.0, 1.0, 0.01, 0, 0])
-    result, solution = qp._solve(w_a)
-    key = cache.learn(result.forces, solution.z)
+    result = qp._solve(w_a)
+    key = cache.learn(result.forces, qp._problem.duals()[1])
     ok, x = cache.certify(key, -np.vstack([w_a, w_b]))
     assert ok.tolist() == [True, False]
     np.testing.assert_allclose(x[0], result.forces, atol=1e-5)
@@ -118,12 +118,12 @@ def test_a_learned_set_misread_from_the_solver_is_repaired():
     cache = qp._active_sets
     misread = repaired = 0
     for w in smooth_wrenches(200):
-        result, solution = qp._solve(w)
-        naive = cache.learn(result.forces, solution.z)
+        result, z = qp._solve(w), qp._problem.duals()[1]
+        naive = cache.learn(result.forces, z)
         if cache.certify(naive, -w[None])[0][0]:
             continue
         misread += 1
-        key = cache.learn(result.forces, solution.z, -w)
+        key = cache.learn(result.forces, z, -w)
         ok, x = cache.certify(key, -w[None])
         if ok[0]:
             assert key != naive
@@ -142,8 +142,8 @@ def test_the_certificate_refuses_a_wrench_beyond_its_residual_bound(rng):
     qp = ContactForceSolver(sphere_grasp(4, rng), edges=8)
     cache = qp._active_sets
     w = np.array([0.3, -0.2, -3.0, 0.001, 0.0, 0.002])
-    result, solution = qp._solve(w)
-    key = cache.learn(result.forces, solution.z, -w)
+    result = qp._solve(w)
+    key = cache.learn(result.forces, qp._problem.duals()[1], -w)
     assert cache.certify(key, -np.vstack([w, 1e9 * w]))[0].tolist() == [True, False]
     entry = cache._entries[key]
     assert (entry.S @ (-1e9 * w) + entry.s >= 0.0).all()  # refused by the bound alone

@@ -136,14 +136,30 @@ def test_a_result_built_on_the_trusted_path_is_the_checked_one_and_frozen():
     """solve() builds its ContactForces and PIQP's Solution without re-running their
     checks: the same fields as the checked constructor gives, and just as frozen."""
     solver = ContactForceSolver(box_grasp(mu=0.5))
-    fast, solution = solver._solve(np.array([0.0, 0.0, -4.9, 0.0, 0.0, 0.0]))
+    fast = solver._solve(np.array([0.0, 0.0, -4.9, 0.0, 0.0, 0.0]))
     fields = {f.name: getattr(fast, f.name) for f in dataclasses.fields(ContactForces)}
     checked = ContactForces(**fields)
     for name, value in fields.items():
         np.testing.assert_array_equal(getattr(checked, name), value)
-    assert checked.forces is fast.forces  # read-only solver arrays: the checked path keeps them
+    for name in ("forces", "w_ext", "residual_wrench"):  # read-only solver arrays: kept
+        assert getattr(checked, name) is getattr(fast, name)
+    solution = solver._problem.solve()
     for result in (fast, solution):
         with pytest.raises(dataclasses.FrozenInstanceError):
             result.status = None
-    with pytest.raises(ValueError):
-        solution.z[0] = 1.0
+    for array in (solution.z, *solver._problem.duals()):
+        with pytest.raises(ValueError):
+            array[0] = 1.0
+
+
+def test_a_re_solve_leaves_earlier_results_as_they_were():
+    """Results own their arrays: neither the next solve (PIQP overwrites its workspace)
+    nor the next wrench changes what an earlier solve returned."""
+    solver = ContactForceSolver(box_grasp(mu=0.5))
+    first = solver.solve(np.array([0.0, 0.0, -4.9, 0.0, 0.0, 0.0]))
+    before = {n: getattr(first, n).copy() for n in ("forces", "w_ext", "residual_wrench")}
+    second = solver.solve(np.array([1.0, 0.5, -9.0, 0.0, 0.01, 0.0]))
+    assert not np.allclose(second.forces, first.forces)
+    for name, value in before.items():
+        np.testing.assert_array_equal(getattr(first, name), value)
+        assert not np.shares_memory(getattr(first, name), getattr(second, name))

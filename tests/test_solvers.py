@@ -16,9 +16,11 @@ from statics.manipulator.budget import torque_budget
 from statics.model.grasp import box_grasp
 from statics.solvers import (
     PiqpProblem,
+    QpSolver,
     SolverStatus,
     highs_lp,
     numerical_rank,
+    qp_problem,
     rank_from_singular_values,
 )
 from statics.solvers.piqp_ import check_piqp_version
@@ -69,6 +71,52 @@ def test_resolve_after_update_equals_a_fresh_problem():
     ).solve()
     np.testing.assert_allclose(updated.x, [-1.0, 4.0], atol=1e-8)
     np.testing.assert_allclose(updated.x, fresh.x, atol=1e-10)
+
+
+@pytest.mark.parametrize(
+    ("solver", "sparse"), [(QpSolver.PIQP, False), (QpSolver.PIQP, True), (QpSolver.DAQP, False)]
+)
+def test_resolve_reads_what_update_and_solve_give_into_arrays_of_its_own(solver, sparse):
+    """``resolve`` is ``update`` then ``solve`` without the duals, which ``duals`` reads
+    after; what both hand out is read-only and stays as it was after the next re-solve."""
+
+    def problem():
+        return qp_problem(
+            solver,
+            np.eye(2),
+            np.zeros(2),
+            np.array([[1.0, 1.0]]),
+            np.array([1.0]),
+            np.array([[1.0, 0.0]]),
+            np.array([0.2]),
+            np.full(2, -np.inf),
+            np.full(2, np.inf),
+            sparse=sparse,
+        )
+
+    solved = problem()
+    solved.update(b=np.array([3.0]), h=np.array([-1.0]))
+    solution = solved.solve()
+    resolved = problem()
+    status, x, iterations = resolved.resolve(b=np.array([3.0]), h=np.array([-1.0]))
+    y, z = resolved.duals()
+    assert status is solution.status is SolverStatus.OPTIMAL
+    assert iterations == solution.iterations > 0
+    np.testing.assert_array_equal(x, solution.x)
+    np.testing.assert_array_equal(y, solution.y)
+    np.testing.assert_array_equal(z, solution.z)
+    np.testing.assert_allclose(x, [-1.0, 4.0], atol=1e-8)
+    np.testing.assert_allclose(z, [5.0], atol=1e-6)  # x_1 + z = -y, x_2 = -y
+    for array in (x, y, z):
+        with pytest.raises(ValueError):
+            array[0] = 1.0
+    kept = [a.copy() for a in (x, y, z)]
+    again, x_again, _ = resolved.resolve(b=np.array([1.0]), h=np.array([0.2]))
+    assert again is SolverStatus.OPTIMAL
+    np.testing.assert_allclose(x_again, [0.2, 0.8], atol=1e-8)
+    np.testing.assert_allclose(resolved.duals()[1], [0.6], atol=1e-6)
+    for array, before in zip((x, y, z), kept):
+        np.testing.assert_array_equal(array, before)  # not PIQP's workspace
 
 
 def random_lp(rng, n=8, p=3, q=12):
@@ -160,8 +208,9 @@ def test_grasp_closure_and_quality_share_the_rank_rule():
 
 
 def inject_failure(monkeypatch, name, status=SolverStatus.NUMERICAL_ERROR):
-    """Every PIQP problem called ``name`` reports ``status`` (after really solving)."""
-    real_solve = PiqpProblem.solve
+    """Every PIQP problem called ``name`` reports ``status`` (after really solving), from
+    ``solve`` and from ``resolve``."""
+    real_solve, real_resolve = PiqpProblem.solve, PiqpProblem.resolve
     names = []
 
     def solve(self):
@@ -171,7 +220,13 @@ def inject_failure(monkeypatch, name, status=SolverStatus.NUMERICAL_ERROR):
             return solution
         return dataclasses.replace(solution, status=status, raw_status=-8, message="injected")
 
+    def resolve(self, **data):
+        real_status, x, iterations = real_resolve(self, **data)
+        names.append(self.name)
+        return (real_status if self.name != name else status), x, iterations
+
     monkeypatch.setattr(PiqpProblem, "solve", solve)
+    monkeypatch.setattr(PiqpProblem, "resolve", resolve)
     return names
 
 

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import enum
 import functools
+import math
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -61,8 +62,8 @@ from statics.solvers import (
     DaqpProblem,
     Optimum,
     PiqpProblem,
+    Primal,
     QpSolver,
-    Solution,
     SolverStatus,
     qp_problem,
     solve_family,
@@ -319,10 +320,10 @@ def _frozen(a: Any) -> np.ndarray:
     return read_only(a)
 
 
-def _fresh(a: np.ndarray) -> np.ndarray:
-    """A new array of the solver's, made read-only (so that results keep it uncopied)."""
-    a.flags.writeable = False
-    return a
+def _margin(H_f: np.ndarray) -> float:
+    """The smallest polyhedral margin ``-max(H f)`` [N] (read at ``argmax``, which costs
+    less than ``max``)."""
+    return -H_f.item(H_f.argmax())
 
 
 def _normal_bounds(
@@ -355,11 +356,12 @@ def _normal_bounds(
 
 
 def _wrench(w_ext: npt.ArrayLike) -> np.ndarray:
-    """``w_ext`` as a finite (6,) float array, checked cheaply (it is on the re-solve path)."""
-    if isinstance(w_ext, np.ndarray) and w_ext.dtype == float:
-        if w_ext.shape == (6,) and np.isfinite(w_ext).all():
-            if np.abs(w_ext).max() <= MAX_LOAD:
-                return w_ext
+    """``w_ext`` as a finite (6,) float array, checked cheaply (it is on the re-solve path):
+    ``|w| <= MAX_LOAD`` passes finite loads within the limit (NaN and inf fail it), the full
+    checks decide the rest."""
+    if isinstance(w_ext, np.ndarray) and w_ext.dtype == float and w_ext.shape == (6,):
+        if math.hypot(*w_ext.tolist()) <= MAX_LOAD:
+            return w_ext
     w = as_array("w_ext", w_ext, (6,))  # raises ShapeError, NonFiniteError, InvalidValueError
     if np.abs(w).max() > MAX_LOAD:
         raise InvalidValueError("w_ext", w, f"loads of at most {MAX_LOAD:g} [N, N m]")
@@ -420,6 +422,7 @@ class ContactForceSolver:
         # the same constraint, solved equally well in any unit of length.
         length = max(float(np.abs(self._G[3:]).max()), 1e-300)
         self._rows = np.r_[np.ones(3), np.full(3, 1.0 / length)]
+        self._b_of_w = -self._rows  # b = _b_of_w * w_ext
         self._H = grasp.face_matrix(edges, self.approximation)
         self.normal_bounds = _normal_bounds(grasp, normal_bounds, max_normal_force)
         self.solver = QpSolver.parse(solver)
@@ -523,49 +526,51 @@ class ContactForceSolver:
         Raises:
             NoSolutionError: the status is not ``OPTIMAL`` and ``raise_on_failure``.
         """
-        result, _ = self._solve(_wrench(w_ext))
+        result = self._solve(_wrench(w_ext))
         if raise_on_failure and not result:
             raise NoSolutionError("contact forces", result)
         return result
 
-    def _solve(self, w: np.ndarray) -> tuple[ContactForces, Solution]:
-        """The forces for a checked wrench, and the main QP's solution."""
+    def _solve(self, w: np.ndarray) -> ContactForces:
+        """The forces for a checked wrench (the main QP's duals: ``self._problem.duals()``)."""
         start = time.perf_counter()
-        self._problem.update(b=-self._rows * w)
-        solution = self._problem.solve()
-        status = _FORCE_STATUS[solution.status]
-        iterations = solution.iterations
-        f = solution.x[: self._dim]
-        GH_f = self._GH @ f
-        margin = float(solution.x[-1] if self._max_margin else -GH_f[6:].max())
-        scale = max(1.0, float(np.abs(f).max()))  # tolerances relative to the forces
-        if status is ForceStatus.OPTIMAL and margin < -SOLUTION_TOLERANCE * scale:
+        solver_status, x, iterations = self._problem.resolve(b=self._b_of_w * w)
+        status = _FORCE_STATUS[solver_status]
+        f = x[: self._dim] if self._max_margin else x  # max_margin: x = (f, t)
+        GH_f = self._GH.dot(f)
+        margin = float(x[-1]) if self._max_margin else _margin(GH_f[6:])
+        # Outside the cones by more than the tolerance, relative to max(1 N, the forces).
+        if (
+            margin < -SOLUTION_TOLERANCE
+            and status is ForceStatus.OPTIMAL
+            and margin < -SOLUTION_TOLERANCE * float(np.abs(f).max())
+        ):
             status = ForceStatus.INFEASIBLE  # resisted only with forces outside the cones
         if status is ForceStatus.INFEASIBLE:
-            least = self._least_violation_forces(w)
-            iterations += least.iterations
-            f = least.x
-            GH_f = self._GH @ f
-            margin = float(-GH_f[6:].max())
-            if not least:
-                status = failure_status(least.status)
-        residual = GH_f[:6]
-        residual += w
-        result = trusted(  # fresh read-only arrays of the solver's: no checks or copies
-            ContactForces,
-            status=status,
-            forces=f,
-            w_ext=_fresh(w.copy()),
-            residual_wrench=_fresh(residual),
-            margin=margin,
-            objective=self.objective,
-            approximation=self.approximation,
-            edges=self.edges,
-            solve_time=time.perf_counter() - start,
-            iterations=iterations,
-            grasp=self.grasp,
-        )
-        return result, solution
+            least_status, f, least_iterations = self._least_violation_forces(w)
+            iterations += least_iterations
+            GH_f = self._GH.dot(f)
+            margin = _margin(GH_f[6:])
+            if least_status is not SolverStatus.OPTIMAL:
+                status = failure_status(least_status)
+        residual = GH_f[:6] + w
+        w_ext = w.copy()
+        residual.setflags(False)  # fresh arrays made read-only: results keep them uncopied
+        w_ext.setflags(False)
+        fields = {
+            "status": status,
+            "forces": f,
+            "w_ext": w_ext,
+            "residual_wrench": residual,
+            "margin": margin,
+            "objective": self.objective,
+            "approximation": self.approximation,
+            "edges": self.edges,
+            "solve_time": time.perf_counter() - start,
+            "iterations": iterations,
+            "grasp": self.grasp,
+        }
+        return trusted(ContactForces, fields)
 
     def solve_many(self, W_ext: npt.ArrayLike) -> ContactForcesBatch:
         """Contact forces for each row of ``W_ext`` (N, 6) [N, N m], as one batch.
@@ -587,10 +592,12 @@ class ContactForceSolver:
         iterations = np.zeros(N, dtype=int)
 
         def solve_one(i: int) -> Optimum:
-            result, solution = self._solve(W[i])
+            result = self._solve(W[i])
             status[i], forces[i], margin[i] = result.status, result.forces, result.margin
             iterations[i] = result.iterations
-            return (result.forces, solution.z) if result.status is ForceStatus.OPTIMAL else None
+            if result.status is not ForceStatus.OPTIMAL:
+                return None
+            return result.forces, self._problem.duals()[1]  # the main QP's: its last solve
 
         cache = self._active_sets
         if cache is None:
@@ -616,7 +623,7 @@ class ContactForceSolver:
             grasp=self.grasp,
         )
 
-    def _least_violation_forces(self, w_ext: np.ndarray) -> Solution:
+    def _least_violation_forces(self, w_ext: np.ndarray) -> Primal:
         """``min ||G f + w_ext||^2`` over forces in the cones and bounds (always feasible)."""
         if self._least_violation is None:
             m = self.grasp.dim
@@ -629,8 +636,7 @@ class ContactForceSolver:
                 *self._x_bounds,
                 "least-violation forces",
             )
-        self._least_violation.update(c=self._G.T @ w_ext)
-        return self._least_violation.solve()
+        return self._least_violation.resolve(c=self._G.T @ w_ext)
 
 
 def contact_forces(

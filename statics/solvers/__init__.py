@@ -1,8 +1,8 @@
 """The one solver layer: PIQP and DAQP QPs and LPs, the HiGHS LP, one result type, the rank
 rule, and certified re-use of active sets across a family of QPs.
 
-Every solver call returns a :class:`Solution`; the failure policy is in
-:mod:`statics.solvers.result`.
+Every solver call returns a :class:`Solution` (a re-solve loop reads its :data:`Primal`
+part); the failure policy is in :mod:`statics.solvers.result`.
 """
 
 from statics.model.rank import RANK_TOLERANCE, numerical_rank, rank_from_singular_values
@@ -11,7 +11,7 @@ from statics.solvers.backend import QpSolver, qp_problem
 from statics.solvers.daqp_ import DaqpProblem
 from statics.solvers.highs import highs_lp
 from statics.solvers.piqp_ import PiqpProblem, piqp_matrix, piqp_solver
-from statics.solvers.result import Solution, SolverStatus
+from statics.solvers.result import Primal, Solution, SolverStatus
 
 __all__ = [
     "RANK_TOLERANCE",
@@ -20,6 +20,7 @@ __all__ = [
     "DaqpProblem",
     "Optimum",
     "PiqpProblem",
+    "Primal",
     "QpSolver",
     "Solution",
     "SolverStatus",

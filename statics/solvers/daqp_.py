@@ -7,10 +7,10 @@ The same problem form and interface as :class:`statics.solvers.PiqpProblem`:
 DAQP (Arnström, Bemporad and Axehill 2022, "A dual active-set solver for
 embedded quadratic programming using recursive LDL^T updates", IEEE TAC) keeps
 its workspace in a ``daqp.Model``; ``update`` changes the right-hand sides and
-``solve`` starts again from the previous active set. ``P = 0`` (an LP) is
-solved with DAQP's proximal-point iterations. DAQP is optional (the ``fast``
-extra): it is imported when a problem is built, and its absence raises
-:class:`statics.exceptions.MissingDependencyError`.
+``solve`` (or ``resolve``, both at once) starts again from the previous active
+set. ``P = 0`` (an LP) is solved with DAQP's proximal-point iterations. DAQP is
+optional (the ``fast`` extra): it is imported when a problem is built, and its
+absence raises :class:`statics.exceptions.MissingDependencyError`.
 """
 
 from __future__ import annotations
@@ -18,12 +18,14 @@ from __future__ import annotations
 import importlib
 import time
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from statics.exceptions import MissingDependencyError, SolverError
-from statics.solvers.result import Solution, SolverStatus
+from statics.solvers.result import Primal, Solution, SolverStatus
+from statics.validation import trusted
 
 #: DAQP's exit flags (its documentation, "exitflag").
 _STATUS = {
@@ -57,7 +59,8 @@ def require_daqp() -> ModuleType:
 
 
 class DaqpProblem:
-    """One QP (or LP, ``P = 0``) in a DAQP workspace; :meth:`update` then :meth:`solve`.
+    """One QP (or LP, ``P = 0``) in a DAQP workspace; :meth:`update` then :meth:`solve`
+    (or :meth:`resolve`).
 
     Args: as :class:`statics.solvers.PiqpProblem` (dense only): ``eps`` is DAQP's
     primal feasibility tolerance, ``max_iter`` its iteration limit.
@@ -99,6 +102,7 @@ class DaqpProblem:
         sense[n : n + self._p] = _EQUALITY
         self._n = n
         self._update_flag = 0
+        self._lam = np.zeros(n + self._p + self._q)  # the multipliers of the last solve
         self._model = daqp.Model()
         self._model.settings = {"primal_tol": eps, "iter_limit": max_iter}
         flag, _ = self._model.setup(
@@ -136,23 +140,48 @@ class DaqpProblem:
     def solve(self) -> Solution:
         """Solve from the current data, starting from the previous active set."""
         start = time.perf_counter()
-        x, _, flag, info = self._model.solve()
+        flag, x, info = self._solve()
         solve_time = time.perf_counter() - start
+        y, z = self.duals()
+        fields = {
+            "status": _STATUS.get(flag, SolverStatus.NUMERICAL_ERROR),
+            "x": x,
+            "y": y,
+            "z": z,
+            "iterations": int(info["iterations"]),
+            "solve_time": solve_time,
+            "solver": self.solver,
+            "raw_status": int(flag),
+            "message": _MESSAGES.get(flag, f"exit flag {flag}"),
+        }
+        return trusted(Solution, fields)
+
+    def resolve(
+        self,
+        *,
+        c: np.ndarray | None = None,
+        b: np.ndarray | None = None,
+        h: np.ndarray | None = None,
+    ) -> Primal:
+        """:meth:`update`, then solve: the status, ``x`` and the iterations (:meth:`duals`
+        reads the duals of this solve until the next)."""
+        self.update(c=c, b=b, h=h)
+        flag, x, info = self._solve()
+        return _STATUS.get(flag, SolverStatus.NUMERICAL_ERROR), x, int(info["iterations"])
+
+    def duals(self) -> tuple[np.ndarray, np.ndarray]:
+        """The last solve's duals (read-only): of the equalities, of the inequalities."""
+        n, p = self._n, self._p
+        return self._lam[n : n + p], self._lam[n + p :]
+
+    def _solve(self) -> tuple[int, np.ndarray, dict[str, Any]]:
+        """DAQP's solve: its exit flag, ``x`` (read-only) and its info; keeps the multipliers."""
+        x, _, flag, info = self._model.solve()
         if self._update_flag < 0:
             # DAQP's update already found the new data inconsistent (it then solves the old
             # problem): its flag, not the solve's, is the answer.
             flag = self._update_flag
-        lam = info["lam"]
-        x.flags.writeable = lam.flags.writeable = False  # fresh arrays on every solve
-        n, p = self._n, self._p
-        return Solution(
-            status=_STATUS.get(flag, SolverStatus.NUMERICAL_ERROR),
-            x=x,
-            y=lam[n : n + p],
-            z=lam[n + p :],
-            iterations=int(info["iterations"]),
-            solve_time=solve_time,
-            solver=self.solver,
-            raw_status=int(flag),
-            message=_MESSAGES.get(flag, f"exit flag {flag}"),
-        )
+        self._lam = info["lam"]
+        x.setflags(write=False)  # fresh arrays on every solve: no copies
+        self._lam.setflags(write=False)
+        return flag, x, info

@@ -1,4 +1,5 @@
-"""PIQP (proximal interior point) QPs and LPs, set up once and re-solved after ``update``.
+"""PIQP (proximal interior point) QPs and LPs, set up once and re-solved after ``update``
+(or with ``resolve``, which reads only the primal part of the solve).
 
 Problem form (PIQP >= 0.7, whose ``setup`` takes nine arguments, with the
 two-sided ``h_l <= G x <= h_u``; only the upper side is used here):
@@ -11,7 +12,6 @@ uses its sparse interface (CSC), faster for large block-diagonal problems.
 
 from __future__ import annotations
 
-import functools
 import re
 import time
 
@@ -19,7 +19,7 @@ import numpy as np
 import piqp
 import scipy.sparse as sp
 
-from statics.solvers.result import Solution, SolverStatus
+from statics.solvers.result import Primal, Solution, SolverStatus
 from statics.validation import trusted
 
 #: Lowest PIQP accepted: ``setup`` and ``update`` take ``h_l`` and ``h_u`` (nine
@@ -75,7 +75,8 @@ def piqp_matrix(a: np.ndarray, sparse: bool) -> np.ndarray | sp.csc_matrix:
 
 
 class PiqpProblem:
-    """One QP (or LP, ``P = 0``) in PIQP, set up once; :meth:`update` then :meth:`solve`.
+    """One QP (or LP, ``P = 0``) in PIQP, set up once; :meth:`update` then :meth:`solve`
+    (or :meth:`resolve`).
 
     Args:
         P: (n, n) positive semi-definite cost; c: (n,) linear cost.
@@ -106,7 +107,7 @@ class PiqpProblem:
         self.name = name
         self.sparse = sparse
         self.solver = f"piqp {'sparse' if sparse else 'dense'}"
-        self._n, self._p = len(c), 0 if A is None else A.shape[0]
+        self._p = 0 if A is None else A.shape[0]
         self._piqp = piqp_solver(eps, max_iter, sparse)
         self._piqp.setup(
             piqp_matrix(P, sparse),
@@ -119,6 +120,10 @@ class PiqpProblem:
             x_lower,
             x_upper,
         )
+        # PIQP's result and its info: views of the solver's own members, which every solve
+        # overwrites (kept, so that each read does not wrap them anew).
+        self._result = self._piqp.result
+        self._info = self._result.info
 
     def update(
         self,
@@ -135,28 +140,47 @@ class PiqpProblem:
         start = time.perf_counter()
         raw_status = self._piqp.solve()
         solve_time = time.perf_counter() - start
-        raw = self._piqp.result
-        # One read-only copy of PIQP's workspace (the next solve overwrites it).
-        xyz = np.concatenate((raw.x, raw.y, raw.z_u))
-        xyz.flags.writeable = False
-        n, p = self._n, self._p
-        status, code, message = _status(raw_status)
-        return trusted(
-            Solution,
-            status=status,
-            x=xyz[:n],
-            y=xyz[n : n + p],
-            z=xyz[n + p :],
-            iterations=raw.info.iter,
-            solve_time=solve_time,
-            solver=self.solver,
-            raw_status=code,
-            message=message,
-        )
+        status, code, message = _STATUSES[raw_status.value]
+        x = self._result.x.copy()  # read-only copies: the next solve overwrites PIQP's
+        x.setflags(write=False)
+        y, z = self.duals()
+        fields = {
+            "status": status,
+            "x": x,
+            "y": y,
+            "z": z,
+            "iterations": self._info.iter,
+            "solve_time": solve_time,
+            "solver": self.solver,
+            "raw_status": code,
+            "message": message,
+        }
+        return trusted(Solution, fields)
+
+    def resolve(
+        self,
+        *,
+        c: np.ndarray | None = None,
+        b: np.ndarray | None = None,
+        h: np.ndarray | None = None,
+    ) -> Primal:
+        """:meth:`update`, then solve, reading only what a re-solve loop needs (no duals,
+        times or messages: :meth:`duals` reads the duals of this solve until the next)."""
+        self._piqp.update(c=c, b=b, h_u=h)
+        raw_status = self._piqp.solve()
+        x = self._result.x.copy()
+        x.setflags(False)
+        return _STATUSES[raw_status.value][0], x, self._info.iter
+
+    def duals(self) -> tuple[np.ndarray, np.ndarray]:
+        """Read-only copies of the last solve's duals: of the equalities, of the inequalities."""
+        yz = np.concatenate((self._result.y, self._result.z_u))
+        yz.setflags(write=False)
+        return yz[: self._p], yz[self._p :]
 
 
-@functools.cache
-def _status(raw_status: piqp.Status) -> tuple[SolverStatus, int, str]:
-    """Our status, PIQP's code and its name for one of PIQP's statuses."""
-    status = _STATUS.get(raw_status, SolverStatus.NUMERICAL_ERROR)
-    return status, int(raw_status.value), raw_status.name
+#: Our status, PIQP's code and its name, for each of PIQP's status codes.
+_STATUSES = {
+    int(raw.value): (_STATUS.get(raw, SolverStatus.NUMERICAL_ERROR), int(raw.value), raw.name)
+    for raw in piqp.Status.__members__.values()
+}

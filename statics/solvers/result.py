@@ -1,5 +1,8 @@
 """One result type for every solver call: status, solution, duals, iterations, time.
 
+A re-solve loop (``resolve``: new data, then solve) reads only its :data:`Primal`
+part, and the duals when it asks for them (``duals()``).
+
 The failure policy of the library: a solver that stops without an answer
 (``MAX_ITER``, ``NUMERICAL_ERROR``) is never reported as a physical outcome
 and never silently replaced by another answer. A result that has a status
@@ -33,6 +36,11 @@ class SolverStatus(enum.Enum):
     def failed(self) -> bool:
         """Whether the solver stopped without deciding the problem."""
         return self in (SolverStatus.MAX_ITER, SolverStatus.NUMERICAL_ERROR)
+
+
+#: What a re-solve reads of a solver call: its status, ``x`` (a read-only copy) and its
+#: iterations (a :class:`Solution`'s fields that a loop over right-hand sides needs).
+Primal = tuple[SolverStatus, np.ndarray, int]
 
 
 @dataclass(frozen=True, eq=False)
