@@ -370,13 +370,15 @@ def placed_contacts(
         [
             trusted(
                 PlacedContact,
-                frame=tip.frame,
-                frame_id=int(tip.frame_id),
-                name=tip.name,
-                p_world=p,
-                n_world=n,
-                fMc=(fR, fp),
-                oMc=(oR, op),
+                {
+                    "frame": tip.frame,
+                    "frame_id": int(tip.frame_id),
+                    "name": tip.name,
+                    "p_world": p,
+                    "n_world": n,
+                    "fMc": (fR, fp),
+                    "oMc": (oR, op),
+                },
             )
             for tip, p, n, fR, fp, oR, op in zip(tips, wpc, wRc[:, :, 2], fRc, fpc, oRc, opc)
         ]
@@ -396,11 +398,13 @@ def object_placement(
     _read_only(wRo, wpo)
     return trusted(
         ObjectPlacement,
-        contacts=contacts,
-        description=description,
-        shape=shape,
-        fit_rms=fit_rms,
-        wMo=(wRo, wpo),
+        {
+            "contacts": contacts,
+            "description": description,
+            "shape": shape,
+            "fit_rms": fit_rms,
+            "wMo": (wRo, wpo),
+        },
     )
 
 

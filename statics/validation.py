@@ -326,14 +326,19 @@ def read_only(value: npt.ArrayLike) -> np.ndarray:
     return array
 
 
-def trusted(cls: type[_T], **fields: Any) -> _T:
+def trusted(cls: type[_T], fields: dict[str, Any]) -> _T:
     """An instance of the frozen dataclass ``cls`` from fields the library has just made
     valid (fresh read-only arrays...): equal to ``cls(**fields)`` but without running its
-    ``__init__`` and ``__post_init__`` (the hot paths of re-solves). A :class:`PoseField`
-    is given as its read-only ``(R, p)`` arrays, the form the field keeps."""
+    ``__init__`` and ``__post_init__`` (the hot paths of re-solves; a dict, not keywords,
+    costs less to pass). A :class:`PoseField` is given as its read-only ``(R, p)`` arrays,
+    the form the field keeps."""
     instance = object.__new__(cls)
-    slots = _POSE_SLOTS.get(cls) or _POSE_SLOTS.setdefault(cls, _pose_slots(cls))
-    instance.__dict__.update({slots.get(name, name): value for name, value in fields.items()})
+    slots = _POSE_SLOTS.get(cls)
+    if slots is None:
+        slots = _POSE_SLOTS[cls] = _pose_slots(cls)
+    if slots:
+        fields = {slots.get(name, name): value for name, value in fields.items()}
+    instance.__dict__.update(fields)
     return instance
 
 
