@@ -147,3 +147,23 @@ def test_the_certificate_refuses_a_wrench_beyond_its_residual_bound(rng):
     assert cache.certify(key, -np.vstack([w, 1e9 * w]))[0].tolist() == [True, False]
     entry = cache._entries[key]
     assert (entry.S @ (-1e9 * w) + entry.s >= 0.0).all()  # refused by the bound alone
+
+
+def test_polished_answers_do_not_depend_on_the_wrenches_before_them(rng):
+    """With polish, every optimum is the exact one of its active set, so a wrench gets the
+    same forces (to rounding) alone or after others; PIQP's own answers differ from them
+    by more than rounding (what the polish removes)."""
+    grasp = sphere_grasp(4, rng)
+    W = rng.normal(size=(60, 6)) * np.r_[np.ones(3), 0.01 * np.ones(3)]
+    batch = ContactForceSolver(grasp, edges=8).solve_many(W, polish=True)
+    optimal = batch.optimal
+    assert optimal.sum() > 30 and np.all(batch.certified[optimal])
+    largest_gap = 0.0
+    for i in np.flatnonzero(optimal)[::5]:
+        alone = ContactForceSolver(grasp, edges=8).solve_many(W[i : i + 1], polish=True)
+        plain = ContactForceSolver(grasp, edges=8).solve(W[i])
+        scale = max(1.0, np.abs(alone.forces).max())
+        assert alone.certified[0]
+        np.testing.assert_allclose(batch.forces[i], alone.forces[0], atol=1e-12 * scale)
+        largest_gap = max(largest_gap, np.abs(plain.forces - alone.forces[0]).max() / scale)
+    assert 1e-12 < largest_gap < 1e-6

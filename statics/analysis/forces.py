@@ -572,7 +572,7 @@ class ContactForceSolver:
         }
         return trusted(ContactForces, fields)
 
-    def solve_many(self, W_ext: npt.ArrayLike) -> ContactForcesBatch:
+    def solve_many(self, W_ext: npt.ArrayLike, polish: bool = False) -> ContactForcesBatch:
         """Contact forces for each row of ``W_ext`` (N, 6) [N, N m], as one batch.
 
         Min-norm problems re-use the optimal active sets found so far (kept across
@@ -581,7 +581,10 @@ class ContactForceSolver:
         stationarity, forces in the cones and bounds, multipliers in the dual cones),
         so every certified answer is the optimum; the other wrenches are solved by
         the QP solver, as :meth:`solve` does, and their active sets are learned.
-        ``max_margin`` problems (LPs) all go to the QP solver.
+        ``polish``: every answer of the QP solver whose own active set certifies it is
+        replaced by that exact optimum (so that an answer is the same, to rounding,
+        whichever wrenches came before it; min-norm only). ``max_margin`` problems (LPs)
+        all go to the QP solver.
         """
         W = as_array("W_ext", W_ext, (None, 6))
         start = time.perf_counter()
@@ -605,7 +608,7 @@ class ContactForceSolver:
             for i in range(N):
                 solve_one(i)
         else:
-            certified, X = solve_family(cache, -W, solve_one)
+            certified, X = solve_family(cache, -W, solve_one, polish)
             forces[certified] = X[certified]
             margin[certified] = -(forces[certified] @ self._H.T).max(axis=1)
         return ContactForcesBatch(

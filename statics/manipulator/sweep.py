@@ -375,7 +375,7 @@ class _Engine:
         loads = _external_wrench(inputs, oRw, self.gravity)
         T_s, g_s = T[s], g[s]
         if inputs.objective is BudgetObjective.MIN_NORM:
-            batch = self.problems.force_solver(grasp, inputs).solve_many(loads.w_ext)
+            batch = self.problems.force_solver(grasp, inputs).solve_many(loads.w_ext, polish=True)
             F, force_status = batch.forces, list(batch.status)
         else:
             chosen = [

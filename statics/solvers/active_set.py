@@ -315,12 +315,14 @@ def solve_family(
     cache: ActiveSetCache,
     B: np.ndarray,
     solve_one: Callable[[int], Optimum],
+    polish: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Solve the problems of ``B`` (N, p) in order, in chunks: first with the proven sets
     of the cache, then each remaining one with ``solve_one(i)`` (the solver), whose set is
     learned and tried on the chunk's remaining problems (see :data:`MAX_PROBE_INTERVAL`).
-    Returns the certified mask (N,) and the certified optima (N, n) (the rows of problems
-    given to ``solve_one`` are zero)."""
+    With ``polish`` every solver's optimum is learned and, where its set certifies its own
+    problem, replaced by that exact optimum. Returns the certified mask (N,) and the
+    certified optima (N, n) (the rows of problems whose answers are the solver's are zero)."""
     N = len(B)
     certified = np.zeros(N, dtype=bool)
     X = np.zeros((N, cache.dim))
@@ -335,10 +337,15 @@ def solve_family(
             i, pending = pending[0], pending[1:]
             optimum = solve_one(int(i))
             since_try += 1
-            if optimum is None or not pending.size or since_try < interval:
+            probe = pending.size > 0 and since_try >= interval
+            if optimum is None or not (polish or probe):
                 continue
             learned = cache.learn(*optimum, B[i])
             if learned is None:
+                continue
+            if polish:
+                _accept(cache, learned, B, np.array([i]), certified, X)
+            if not probe:
                 continue
             before = pending.size
             pending = _accept(cache, learned, B, pending, certified, X)
