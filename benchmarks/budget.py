@@ -9,12 +9,15 @@ which creates the thread's ``pin.Data``), every Pinocchio call it makes
 (``createData`` if it ever does, ``framesForwardKinematics``, ``computeJointJacobians``,
 ``updateFramePlacements``, ``getFrameJacobian``, ``computeGeneralizedGravity``,
 and the ``SE3`` products, inverses and adjoints; not the ``SE3`` constructors)
-and every PIQP call (``setup``, ``update``, ``solve``) is recorded with its
-arguments (the functions are wrapped while that one budget runs, then
-restored); replaying those calls bare is the cost of the work itself. The
-replay must reproduce the recorded outputs (Pinocchio's arrays, PIQP's
-solutions) to 1e-12 before it is timed. ``total / floor`` is how much the
-Python layer (validation, placement, result objects) adds. ``held given``
+every PIQP call (``setup``, ``update``, ``solve``) and every LAPACK call of
+the certificates that make the forces and the capacity exact optima
+(``numpy.linalg.solve``, ``scipy.linalg.qr``) is recorded with its arguments
+(the functions are wrapped while that one budget runs, then restored);
+replaying those calls bare is the cost of the work itself. The replay must
+reproduce the recorded outputs (Pinocchio's arrays, PIQP's solutions, the
+solves' results) to 1e-12 before it is timed. ``total / floor`` is how much
+the Python layer (validation, placement, the certificates' checks, result
+objects) adds. ``held given``
 times the budget with the object placement (``robot.place_object(q)``,
 robots package) computed beforehand.
 """
@@ -30,6 +33,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 import piqp
+import scipy.linalg
 
 import robots
 from benchmarks.report import Report, Target, doc_body, format_time, measured_dict, spread, table
@@ -64,6 +68,7 @@ PIQP_CALLS = [
     for solver in (piqp.DenseSolver, piqp.SparseSolver)
     for name in ("setup", "update", "solve")
 ]
+LAPACK_CALLS = [(np.linalg, "solve"), (scipy.linalg, "qr")]
 STEPS = ("kinematics", "grasp_map", "forces", "torques", "capacity", "total")
 
 
@@ -126,7 +131,9 @@ def replay_error(calls: Sequence[Call], solutions: Sequence[np.ndarray]) -> floa
 
 def piqp_solvers(calls: Sequence[Call]) -> list[Any]:
     """The PIQP solver objects of the recorded calls, in order of first use."""
-    return list(dict.fromkeys(c.args[0] for c in calls if c.name == "solve"))
+    kinds = (piqp.DenseSolver, piqp.SparseSolver)
+    solves = [c.args[0] for c in calls if c.name == "solve" and isinstance(c.args[0], kinds)]
+    return list(dict.fromkeys(solves))
 
 
 def configurations(robot: robots.Assembly, count: int) -> list[np.ndarray]:
@@ -154,20 +161,25 @@ class Recorded:
     tau: np.ndarray
     pinocchio: list[Call]
     piqp: list[Call]
+    lapack: list[Call]
     solutions: list[np.ndarray]
 
 
 def record_budget(robot: robots.Assembly, q: np.ndarray) -> Recorded:
-    """Run one budget while recording its Pinocchio and PIQP calls.
+    """Run one budget while recording its Pinocchio, PIQP and LAPACK calls.
 
     A budget runs once before, so that what is recorded is what every later
     budget of this thread makes (its ``pin.Data`` exists by then).
     """
     torque_budget(robot, q)
-    with recording(PINOCCHIO_CALLS) as pin_calls, recording(PIQP_CALLS) as piqp_calls:
+    with (
+        recording(PINOCCHIO_CALLS) as pin_calls,
+        recording(PIQP_CALLS) as piqp_calls,
+        recording(LAPACK_CALLS) as lapack_calls,
+    ):
         b = torque_budget(robot, q)
     solutions = [solver.result.x.copy() for solver in piqp_solvers(piqp_calls)]
-    return Recorded(b.tau.copy(), pin_calls, piqp_calls, solutions)
+    return Recorded(b.tau.copy(), pin_calls, piqp_calls, lapack_calls, solutions)
 
 
 def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
@@ -203,17 +215,23 @@ def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
             lambda i: replay(records[i].piqp),
             lambda _, i: replay_error(records[i].piqp, records[i].solutions),
         ),
+        Method(
+            "LAPACK calls, bare",
+            lambda i: replay(records[i].lapack),
+            lambda _, i: replay_error(records[i].lapack, []),
+        ),
     ]
     measured = time_methods(methods, range(len(qs)), TOLERANCE, QUICK if quick else FULL)
-    total, held_total, pin_floor, piqp_floor = (m.timing.median for m in measured)
-    floor = pin_floor + piqp_floor
+    total, held_total, pin_floor, piqp_floor, lapack_floor = (m.timing.median for m in measured)
+    floor = pin_floor + piqp_floor + lapack_floor
     split = {k: float(np.median([s[k] for s in splits])) for k in STEPS}
 
     counts = Counter(c.name for c in records[0].pinocchio + records[0].piqp)
+    counts.update(f"LAPACK {c.name}" for c in records[0].lapack)
     calls = ", ".join(f"{n} x{c}" for n, c in counts.items())
     rows = [[f"step: {k}", format_time(v), f"{v / split['total']:.0%}"] for k, v in split.items()]
     rows += [[m.name, spread(m.timing), f"{m.timing.median / total:.0%}"] for m in measured]
-    rows.append(["floor (Pinocchio + PIQP)", format_time(floor), f"{floor / total:.0%}"])
+    rows.append(["floor (Pinocchio + PIQP + LAPACK)", format_time(floor), f"{floor / total:.0%}"])
     text = (
         f"### {name} (nv = {robot.model.nv}, {len(qs)} configurations)\n\n"
         f"Calls per budget: {calls}.\n\n"
@@ -231,11 +249,12 @@ def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
         "held_given_over_floor": held_total / floor,
     }
     target = Target.at_most(
-        f"{name} budget: total / (its Pinocchio + PIQP calls)",
+        f"{name} budget: total / (its Pinocchio + PIQP + LAPACK calls)",
         total / floor,
         2,
         f"floor {format_time(floor)} (Pinocchio {format_time(pin_floor)}, PIQP "
-        f"{format_time(piqp_floor)}); total {format_time(total)}, of which "
+        f"{format_time(piqp_floor)}, LAPACK {format_time(lapack_floor)}); total "
+        f"{format_time(total)}, of which "
         f"{format_time(total - held_total)} is the object placement (robots); "
         f"held given: {held_total / floor:.2f}x",
     )
