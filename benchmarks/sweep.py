@@ -11,6 +11,9 @@ arm poses drawn around the grasp (hand at its grasp), measured in one run:
   capacity LPs and the active sets of the min-norm forces), plus the Pinocchio
   kinematics of each q (``computeJointJacobians``, ``updateFramePlacements``,
   four ``getFrameJacobian``, ``computeGeneralizedGravity``);
+- the bare calls of a sweep that would solve every problem with PIQP: the
+  kinematics of each q, the min-norm QP re-solved after ``update`` and each
+  capacity LP set up and solved (the floor of solving without certificates);
 - a dense PIQP capacity LP re-solved after ``update`` of its matrices against a
   new setup (why the LPs are set up per q);
 - a ``LocalCluster`` of 2 single-thread workers against serial on the same
@@ -28,6 +31,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -38,6 +42,7 @@ import robots
 import statics
 from benchmarks.report import Report, Target, table
 from statics import distributed
+from statics.manipulator import budget
 from statics.solvers import PiqpProblem
 from statics.solvers.piqp_ import piqp_matrix, piqp_solver
 
@@ -115,6 +120,47 @@ def bare_replay(assembly: Any, Q: np.ndarray, calls: list[tuple[str, tuple, dict
             solver.update(*args, **kwargs)
         else:
             solver.solve()
+
+
+def piqp_every_problem(assembly: Any, Q: np.ndarray) -> Callable[[], None]:
+    """The bare calls of solving every configuration's problems with PIQP (the min-norm
+    QP of the grasp re-solved after ``update(b)``, each capacity LP set up and solved),
+    with the kinematics of each q: a function that makes them."""
+    lps: list[Any] = []
+    wrenches: list[tuple[Any, np.ndarray]] = []
+    build, many = budget._capacity_lps, statics.ContactForceSolver.solve_many
+
+    def record_lps(*args: Any, **kwargs: Any) -> Any:
+        lps.append(build(*args, **kwargs))
+        return lps[-1]
+
+    def record_wrenches(self: Any, W: Any, polish: bool = False) -> Any:
+        wrenches.append((self, np.array(W)))
+        return many(self, W, polish)
+
+    budget._capacity_lps = record_lps
+    statics.ContactForceSolver.solve_many = record_wrenches  # type: ignore[assignment]
+    try:
+        statics.sweep(assembly, Q, chunk_size=len(Q))
+    finally:
+        budget._capacity_lps = build
+        statics.ContactForceSolver.solve_many = many  # type: ignore[method-assign]
+    qp_calls = [(solver._problem._piqp, solver._b_of_w * w) for solver, W in wrenches for w in W]
+    lp_data = [(lp.c, lp.A[i], lp.b[i], lp.C[i], lp.d[i]) for lp in lps for i in range(len(lp))]
+
+    def replay() -> None:
+        bare_replay(assembly, Q, [])
+        for qp, b in qp_calls:
+            qp.update(b=b)
+            qp.solve()
+        for c, A, b, C, d in lp_data:
+            n = len(c)
+            solver = piqp_solver()
+            free = np.full(n, np.inf)
+            solver.setup(np.zeros((n, n)), c, A, b, C, None, d, -free, free)
+            solver.solve()
+
+    return replay
 
 
 def lp_update_against_setup(assembly: Any, Q: np.ndarray) -> tuple[float, float]:
@@ -231,6 +277,7 @@ def run(quick: bool) -> Report:
     calls = recorded_calls(assembly, Q)
     setups = sum(name == "setup" for name, _, _ in calls)
     floor = rate(lambda: bare_replay(assembly, Q, calls), n, 1 if quick else 3)
+    piqp_floor = rate(piqp_every_problem(assembly, Q), n, 1 if quick else 3)
     lp_setup, lp_update = lp_update_against_setup(assembly, Q[: min(n, 500)])
     cluster = cluster_speedup(
         assembly, configurations(assembly, 1000 if quick else 100_000), 250 if quick else 2000
@@ -243,6 +290,11 @@ def run(quick: bool) -> Report:
         ["torque_budget loop", f"{loop:.0f}", "1.00x"],
         ["sweep (serial)", f"{serial:.0f}", f"{serial / loop:.2f}x"],
         ["its PIQP, LAPACK and Pinocchio calls, bare", f"{floor:.0f}", f"{floor / loop:.2f}x"],
+        [
+            "PIQP for every problem + Pinocchio, bare",
+            f"{piqp_floor:.0f}",
+            f"{piqp_floor / loop:.2f}x",
+        ],
         ["sweep, LocalCluster of 2", f"{cluster['cluster']:.0f}", ""],
         ["sweep, serial (same configurations)", f"{cluster['serial']:.0f}", ""],
     ]
@@ -264,6 +316,7 @@ def run(quick: bool) -> Report:
         "sweep": serial,
         "floor": floor,
         "piqp_setups": setups,
+        "piqp_every_problem": piqp_floor,
         "lp_setup_s": lp_setup,
         "lp_update_s": lp_update,
         "cluster": cluster,
@@ -275,7 +328,13 @@ def run(quick: bool) -> Report:
         Target(
             ">= 5000 configurations/s, one core", ">= 5000/s", f"{serial:.0f}/s", serial >= 5000
         ),
-        Target.at_most("sweep within 1.5x of its bare calls", floor / serial, 1.5),
+        Target.at_most(
+            "sweep within 1.5x of its bare calls",
+            floor / serial,
+            1.5,
+            f"its calls: PIQP, LAPACK, Pinocchio; PIQP for every problem, bare: "
+            f"{piqp_floor:.0f}/s, {serial / piqp_floor:.1f}x slower than the sweep",
+        ),
         Target.at_least(
             "LocalCluster of 2 vs serial",
             cluster["cluster"] / cluster["serial"],
