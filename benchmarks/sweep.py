@@ -221,7 +221,8 @@ def cluster_speedup(assembly: Any, Q: np.ndarray, chunk: int) -> dict[str, float
     client = distributed.local_client(2)
     try:
         recipe = functools.partial(robots.load, ROBOT)
-        statics.sweep(assembly, Q[:chunk], client=client, recipe=recipe, chunk_size=chunk)  # warm
+        client.run(distributed.built, recipe)  # every worker builds the robot before timing
+        statics.sweep(assembly, Q[:chunk], client=client, recipe=recipe, chunk_size=chunk)
         parallel = rate(
             lambda: statics.sweep(assembly, Q, chunk_size=chunk, client=client, recipe=recipe),
             len(Q),
