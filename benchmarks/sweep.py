@@ -19,7 +19,10 @@ arm poses drawn around the grasp (hand at its grasp), measured in one run:
 - a ``LocalCluster`` of 2 single-thread workers against serial on the same
   configurations (the serial run first, before the cluster and its client
   threads start), and the round trip of an empty chunk task (scheduling overhead);
-- peak memory (``ru_maxrss``) of a sweep of many configurations in a fresh process.
+- peak memory of a sweep of many configurations in a fresh process: its
+  ``VmHWM`` (``/proc/self/status``), the high-water mark of its own address
+  space (``ru_maxrss`` would also count the benchmark process it was forked
+  from, whose resident size Linux carries over ``exec``).
 """
 
 from __future__ import annotations
@@ -240,7 +243,7 @@ def cluster_speedup(assembly: Any, Q: np.ndarray, chunk: int) -> dict[str, float
 
 
 MEMORY_SCRIPT = """
-import resource, sys, numpy as np, robots, statics
+import sys, numpy as np, robots, statics
 n = int(sys.argv[1])
 a = robots.load("ur5_allegro")
 Q = np.lib.format.open_memmap(sys.argv[2], mode="w+", dtype=float, shape=(n, a.model.nq))
@@ -251,7 +254,8 @@ for s in range(0, n, 100000):
     Q[s:s + m, :6] += 0.3 * rng.normal(size=(m, 6))
     Q[s:s + m] = np.clip(Q[s:s + m], a.model.lowerPositionLimit, a.model.upperPositionLimit)
 r = statics.sweep(a, Q, chunk_size=4096)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, len(r))
+status = open("/proc/self/status").read().split("VmHWM:")[1].split()
+print(int(status[0]) * 1024, len(r))  # kB
 """
 
 
