@@ -977,9 +977,10 @@ def _capacities(
     f, y = X[:, : d.m], X[:, d.m].copy()
     bounded = np.array([s is CapacityStatus.BOUNDED for s in statuses])
     y[~bounded] = 0.0
-    for i in np.flatnonzero(bounded & (y >= CAPACITY_CEILING * (1.0 - 1e-9))):
+    at_ceiling = bounded & (y >= CAPACITY_CEILING * (1.0 - 1e-9))
+    for i in np.flatnonzero(at_ceiling):
         statuses[i] = CapacityStatus.UNBOUNDED
-    binding = bounded & (y < CAPACITY_CEILING * (1.0 - 1e-9))
+    binding = bounded & ~at_ceiling
     utilisation = np.abs(g + (T @ f[..., None])[..., 0]) / d.limits
     joints = binding[:, None] & (utilisation >= 1.0 - BINDING_TOLERANCE)
     scale = np.maximum(1.0, np.abs(f).max(axis=1))
