@@ -44,6 +44,12 @@ DEFAULT_CHUNK_SIZE = 1024
 #: Chunks submitted to a cluster per worker thread before the first result is collected.
 IN_FLIGHT_PER_THREAD = 2
 
+#: Dask's nannies start workers with ``MALLOC_TRIM_THRESHOLD_=65536``. Setting it turns
+#: off glibc's dynamic mmap threshold, so every array above 128 KiB is mapped and
+#: unmapped again: a sweep chunk then runs 1.3-1.6x slower on a worker than here.
+#: The workers of :func:`local_client` keep glibc's defaults.
+UNSET_WORKER_ENVIRON = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+
 R = TypeVar("R")
 
 _built: dict[bytes, Any] = {}
@@ -165,9 +171,12 @@ def local_client(n_workers: int) -> Any:
     if n_workers < 1:
         raise InvalidValueError("workers", n_workers, "at least 1")
     distributed = _distributed()
-    cluster = distributed.LocalCluster(
-        n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None
-    )
+    import dask
+
+    with dask.config.set({UNSET_WORKER_ENVIRON: None}):
+        cluster = distributed.LocalCluster(
+            n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None
+        )
     return distributed.Client(cluster)
 
 

@@ -3,6 +3,7 @@
 import dataclasses
 import functools
 import json
+import os
 
 import numpy as np
 import pytest
@@ -19,12 +20,32 @@ ROBOT = "ur5_allegro"
 
 @pytest.fixture(scope="module")
 def client():
-    cluster = distributed_module.LocalCluster(
-        n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None
-    )
-    with distributed_module.Client(cluster) as c:
-        yield c
+    c = distributed.local_client(2)
+    yield c
+    cluster = c.cluster
+    c.close()
     cluster.close()
+
+
+def _trim_threshold() -> str | None:
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def test_local_workers_keep_glibcs_malloc_thresholds(monkeypatch):
+    """Dask's default nannies set MALLOC_TRIM_THRESHOLD_ (a sweep chunk then runs
+    1.3-1.6x slower); the workers of local_client keep glibc's dynamic thresholds."""
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    ours = distributed.local_client(1)
+    try:
+        assert set(ours.run(_trim_threshold).values()) == {None}
+    finally:
+        cluster = ours.cluster
+        ours.close()
+        cluster.close()
+    default = distributed_module.LocalCluster(n_workers=1, processes=True, dashboard_address=None)
+    with distributed_module.Client(default) as c:
+        assert set(c.run(_trim_threshold).values()) == {"65536"}
+    default.close()
 
 
 def test_sweep_on_a_cluster_equals_the_serial_sweep(assemblies, client, rng):
