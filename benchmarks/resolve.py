@@ -15,6 +15,7 @@ its answers are checked against the loop's before timing. One run each;
 
 from __future__ import annotations
 
+import gc
 import time
 
 import numpy as np
@@ -141,13 +142,17 @@ def batch_throughput(quick: bool) -> tuple[list[list[str]], list[dict[str, objec
             start = time.perf_counter()
             loop = [loop_solver.solve(w) for w in W]
             loop_s = time.perf_counter() - start
+            # Only the loop's answers are kept: its N result objects, left alive, would
+            # slow solve_many's garbage collections (1.7x at N = 100,000).
+            forces, statuses = np.array([r.forces for r in loop]), [r.status for r in loop]
+            del loop
+            gc.collect()
             start = time.perf_counter()
             batch = batch_solver.solve_many(W)
             batch_s = time.perf_counter() - start
-            forces = np.array([r.forces for r in loop])
             scale = np.maximum(1.0, np.abs(forces).max(axis=1))
             error = float((np.abs(batch.forces - forces).max(axis=1) / scale).max())
-            if not error <= TOLERANCE or list(batch.status) != [r.status for r in loop]:
+            if not error <= TOLERANCE or list(batch.status) != statuses:
                 raise AnswerMismatch(f"solve_many {k} x {n} {name}: error {error:.1e}")
             rows.append(
                 [
