@@ -192,7 +192,7 @@ def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
 
     def budget(i: int) -> np.ndarray:
         b = torque_budget(robot, qs[i])
-        splits.append(b.timings)
+        splits.append(dict(b.timings))
         return b.tau
 
     def tau_error(tau: np.ndarray, i: int) -> float:

@@ -14,6 +14,7 @@ with: the reference is real time (2 s simulated).
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -33,7 +34,8 @@ MU, GAMMA = 0.5, 0.005
 def run(quick: bool) -> Report:
     """Wall time of simulate_hold for 2 s of simulation (quick: 0.1 s, one call per robot)."""
     duration, repeats = (0.1, 1) if quick else (2.0, 5)
-    rows, data, targets = [], {"duration_s": duration, "robots": {}}, []
+    robots_data: dict[str, Any] = {}
+    rows, data, targets = [], {"duration_s": duration, "robots": robots_data}, []
     for name in ROBOTS:
         robot = robots.load(name)
         budget = torque_budget(robot, robot.q_grasp, mu=MU, gamma=GAMMA)  # S = 2, the default
@@ -59,7 +61,7 @@ def run(quick: bool) -> Report:
                 f"{1e3 * drift:.3f} mm",
             ]
         )
-        data["robots"][name] = {
+        robots_data[name] = {
             "total_s": totals,
             "build_s": build,
             "simulate_s": simulate,

@@ -109,7 +109,7 @@ def bare_replay(assembly: Any, Q: np.ndarray, calls: list[tuple[str, tuple, dict
         for fid in frames:
             pin.getFrameJacobian(model, data, fid, pin.LOCAL)
         pin.computeGeneralizedGravity(model, data, q)
-    solver = None
+    solver = piqp_solver()
     for name, args, kwargs in calls:
         if name == "lapack":
             try:

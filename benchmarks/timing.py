@@ -17,6 +17,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import numpy as np
+
+#: What methods run on: a list of problems, or an array whose rows are.
+Inputs = Sequence[Any] | np.ndarray
+
 
 class AnswerMismatch(AssertionError):
     """A method's answer differs from the reference by more than the tolerance."""
@@ -93,7 +98,7 @@ class Measured:
     error: float
 
 
-def check(method: Method, inputs: Sequence[Any], tolerance: float, label: str = "") -> float:
+def check(method: Method, inputs: Inputs, tolerance: float, label: str = "") -> float:
     """Run ``method`` on every input; its largest error, or :class:`AnswerMismatch`
     (its message starts with ``label``, the problem's name)."""
     errors = [method.error(method.run(x), i) for i, x in enumerate(inputs)]
@@ -108,7 +113,7 @@ def check(method: Method, inputs: Sequence[Any], tolerance: float, label: str = 
 
 def _timed_calls(
     fn: Callable[[Any], Any],
-    inputs: Sequence[Any],
+    inputs: Inputs,
     times: list[float],
     budget_s: float,
     min_calls: int,
@@ -126,9 +131,7 @@ def _timed_calls(
         times.append(clock() - start)
 
 
-def time_interleaved(
-    methods: Sequence[Method], inputs: Sequence[Any], repeats: Repeats
-) -> list[Timing]:
+def time_interleaved(methods: Sequence[Method], inputs: Inputs, repeats: Repeats) -> list[Timing]:
     """Warm up, then time the methods in interleaved rounds; each round continues
     through the inputs where the method's previous round stopped."""
     for method in methods:
@@ -146,7 +149,7 @@ def time_interleaved(
 
 def time_methods(
     methods: Sequence[Method],
-    inputs: Sequence[Any],
+    inputs: Inputs,
     tolerance: float,
     repeats: Repeats,
     label: str = "",
