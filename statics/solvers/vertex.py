@@ -104,7 +104,7 @@ def _solve(M: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _scale(lps: LpBatch) -> tuple[np.ndarray, np.ndarray]:
     """``1 + |d|`` and the 1-norms of the rows of C (N, r) each."""
-    return 1.0 + np.abs(lps.d), np.abs(lps.C).sum(axis=2)
+    return 1.0 + np.abs(lps.d), np.abs(lps.C) @ np.ones(lps.C.shape[2])
 
 
 def _certify(
@@ -113,11 +113,15 @@ def _certify(
     """Which problems ``index`` the set certifies, and their vertices (len(index), n)
     (the module's conditions). ``scale`` is ``(1 + |d|, |C_i|_1)`` (N, r) each, which
     scale the tolerances of the rows: ``1 + |d_i| + |C_i|_1 |x|_inf``."""
-    A, C, d = lps.A[index], lps.C[index], lps.d[index]
+    if len(index) == len(lps):  # every problem: no copies
+        A, b, C, d, d_scale, C_scale = lps.A, lps.b, lps.C, lps.d, *scale
+    else:
+        A, b, C, d = lps.A[index], lps.b[index], lps.C[index], lps.d[index]
+        d_scale, C_scale = scale[0][index], scale[1][index]
     K = np.concatenate((A, C[:, s.basis]), axis=1)
-    x, ok = _solve(K, np.concatenate((lps.b[index], d[:, s.basis]), axis=1))
+    x, ok = _solve(K, np.concatenate((b, d[:, s.basis]), axis=1))
     slack = d - (C @ x[..., None])[..., 0]
-    tol = scale[0][index] + scale[1][index] * np.abs(x).max(axis=1)[:, None]
+    tol = d_scale + C_scale * np.abs(x).max(axis=1)[:, None]
     tol *= VERTEX_TOLERANCE
     ok &= (slack >= -tol).all(axis=1)
     ok &= (np.abs(slack[:, s.rows]) <= tol[:, s.rows]).all(axis=1)
