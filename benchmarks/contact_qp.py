@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -369,6 +370,31 @@ def summary_table(results: Sequence[SizeResult]) -> str:
     return table(header, rows)
 
 
+class _StoredAnswer:
+    """Answers every re-solve with one stored PIQP result (status, x, iterations)."""
+
+    def __init__(self, answer: Any) -> None:
+        self.answer = answer
+
+    def resolve(self, **_: Any) -> Any:
+        return self.answer
+
+
+def python_work(grasp: Grasp, edges: int, calls: int = 2000, rounds: int = 15) -> float:
+    """Median time [s] of ours' re-solve with PIQP's call answered from a stored result:
+    the Python work around the solver alone, without its effect on PIQP's caches."""
+    solver = ContactForceSolver(grasp, edges=edges)
+    w = problems.wrenches(1, seed=5)[0]
+    solver._problem = _StoredAnswer(solver._problem.resolve(b=-w))  # type: ignore[assignment]
+    times = []
+    for _ in range(rounds):
+        start = time.perf_counter()
+        for _ in range(calls):
+            solver.solve(w)
+        times.append((time.perf_counter() - start) / calls)
+    return float(np.median(times))
+
+
 def targets(results: Sequence[SizeResult]) -> list[Target]:
     """The issue's contact-force targets, for the sizes measured."""
     found = []
@@ -390,6 +416,14 @@ def targets(results: Sequence[SizeResult]) -> list[Target]:
                 ours / bare,
                 1.5,
                 f"ours adds {format_time(ours - bare)} per solve",
+            ),
+            Target(
+                "4 x 8 re-solve: Python work around the solver (ours - bare PIQP, medians)",
+                "<= 5 us",
+                format_time(ours - bare),
+                ours - bare <= 5e-6,
+                f"alone (PIQP's call answered from a stored result): "
+                f"{format_time(python_work(problems.soft_grasp(4), 8))}",
             ),
         ]
     if (16, 32) in by_size:
