@@ -239,7 +239,15 @@ def test_linf_equals_the_explicit_minkowski_sum(model, k, edges, rng):
     assert positives >= 2
 
 
-def test_expanding_polytope_equals_the_full_hull(rng):
+#: Both L1 searches: on qhull's hulls, and compiled (where numba imports).
+SEARCHES = [
+    pytest.param(False, id="qhull"),
+    pytest.param(True, id="compiled", marks=pytest.mark.skipif(not q.COMPILED, reason="no numba")),
+]
+
+
+@pytest.mark.parametrize("compiled", SEARCHES)
+def test_expanding_polytope_equals_the_full_hull(compiled, rng):
     """On random clouds, origin inside or not, and on real grasps, the search gives
     the full qhull hull's smallest facet offset."""
     statuses = set()
@@ -252,7 +260,7 @@ def test_expanding_polytope_equals_the_full_hull(rng):
         for g in force_closure_grasps(rng, 10, 4)
     ]
     for points in clouds + grasps:
-        value, status, *_ = q._epsilon_l1(points.T)
+        value, status, *_ = next(q._epsilon_l1_batch(points.T[None], 0, compiled))
         full = -ConvexHull(points).equations[:, -1].max()
         if full > 1e-9:
             assert status is QualityStatus.OK and value == pytest.approx(full, abs=1e-12)
@@ -366,8 +374,15 @@ def test_qhull_failures_become_a_status(monkeypatch, rng):
         raise QhullError("QH6154 Qhull precision error: initial simplex is flat\nmore")
 
     grasp = force_closure_grasps(rng, 1, 3)[0]
+    W = (
+        grasp.primitive_wrenches()
+        / np.r_[np.ones(3), np.full(3, q.characteristic_length(grasp))][:, None]
+    )
     monkeypatch.setattr(q, "ConvexHull", failing_hull)
-    for result in (ferrari_canny(grasp), ferrari_canny(grasp, "Linf"), wrench_space_volume(grasp)):
+    value, status, _, _, message = next(q._epsilon_l1_batch(W[None], 0, compiled=False))
+    assert value == 0.0 and status is QualityStatus.QHULL_ERROR
+    assert message == "QH6154 Qhull precision error: initial simplex is flat"
+    for result in (ferrari_canny(grasp, "Linf"), wrench_space_volume(grasp)):
         assert result.value == 0.0 and result.status is QualityStatus.QHULL_ERROR
         assert result.message == "QH6154 Qhull precision error: initial simplex is flat"
 

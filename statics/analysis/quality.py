@@ -58,7 +58,15 @@ that are not in force closure; and the simplex support points, whose span also
 rules out a flat set. The search then runs on the others only. On the
 benchmark's grasps (about half in force closure) that is about 0.8 ms per grasp
 on a 2-core machine, 1.4-1.5x the throughput of searching every grasp from
-``+-e_i``, and qhull's hulls and additions take about 70 % of it.
+``+-e_i``, and qhull's hulls and additions take 70-85 % of it: qhull's per-call
+overhead dominates hulls this small. So where numba imports (:data:`COMPILED`,
+the ``fast`` extra) the L1 search runs compiled instead,
+:mod:`statics.analysis.compiled_epa`: the same search, on a hull of S kept by
+beneath-beyond insertion, for all of a block's searched grasps in one call, about
+0.25 ms per grasp in all (3.5x). A grasp on which the compiled hull is doubtful
+(its status FAILED: a facet degenerate or beyond tolerance, a start thinner than
+HULL_TOLERANCE) is searched on qhull's hulls, so both give the same statuses and
+epsilons (within 1e-15 relative on the benchmark's grasps).
 """
 
 from __future__ import annotations
@@ -82,6 +90,14 @@ from statics.model.grasp import Grasp
 from statics.model.spatial import wrench_adjoints
 from statics.solvers import RANK_TOLERANCE, highs_lp, numerical_rank, rank_from_singular_values
 from statics.validation import as_array, as_int, as_real
+
+try:  # the compiled search needs numba (the `fast` extra); without it, qhull's runs
+    from statics.analysis import compiled_epa
+except ImportError:
+    compiled_epa = None  # type: ignore[assignment]
+
+#: Whether the L1 search (ferrari_canny, evaluate_grasps) runs compiled: numba imports.
+COMPILED = compiled_epa is not None
 
 #: Epsilons at or below this [N] count as zero: the origin is not strictly inside.
 EPSILON_TOLERANCE = 1e-10
@@ -501,21 +517,62 @@ def _separated(points: np.ndarray, iterations: int) -> np.ndarray:
 
 
 def _epsilon_l1_batch(
-    W: np.ndarray, iterations: int
+    W: np.ndarray, iterations: int, compiled: bool = COMPILED
 ) -> Iterator[tuple[float, QualityStatus, int, int, str]]:
     """Epsilon of ``conv(columns of W[n])`` (n, 6, g, torques scaled) for n grasps,
-    SEARCH_BLOCK grasps at a time: value, status, rank, facets, message each."""
+    SEARCH_BLOCK grasps at a time: value, status, rank, facets, message each. The
+    search runs compiled if ``compiled`` (which needs numba), else on qhull's hulls."""
     for start in range(0, len(W), SEARCH_BLOCK):
-        yield from _epsilon_l1_block(W[start : start + SEARCH_BLOCK], iterations)
+        yield from _epsilon_l1_block(W[start : start + SEARCH_BLOCK], iterations, compiled)
+
+
+def _compiled_search(
+    points: np.ndarray, start: np.ndarray, spans: np.ndarray, grasps: np.ndarray
+) -> dict[int, tuple[float, QualityStatus, int, int, str]]:
+    """The compiled search (:mod:`statics.analysis.compiled_epa`) of the wrench sets
+    ``points[i]`` (n, g, 6) of ``grasps`` (rank 6, not flat) from the support points
+    ``start[i]`` (n, 7): at once where those span R^6 (``spans``), else one by one from
+    them and :func:`_spanning`'s. Results by grasp, except where the search failed."""
+    status = {
+        compiled_epa.OK: QualityStatus.OK,
+        compiled_epa.NOT_INTERIOR: QualityStatus.ORIGIN_NOT_INTERIOR,
+    }
+    at_once = grasps[spans[grasps]]
+    values, codes, facets = compiled_epa.search_many(
+        np.ascontiguousarray(points[at_once]),
+        start[at_once],
+        EPA_BATCH,
+        EPSILON_TOLERANCE,
+        HULL_TOLERANCE,
+    )
+    outcomes = list(zip(at_once.tolist(), values.tolist(), codes.tolist(), facets.tolist()))
+    for i in grasps[~spans[grasps]].tolist():
+        found = _PointSet(points[i])
+        _spanning(found, found.new_points(start[i]))
+        value, code, count = compiled_epa.search(
+            np.ascontiguousarray(points[i]),
+            np.flatnonzero(found.found),
+            EPA_BATCH,
+            EPSILON_TOLERANCE,
+            HULL_TOLERANCE,
+        )
+        outcomes.append((i, value, code, count))
+    return {
+        i: (value, status[code], 6, count, "")
+        for i, value, code, count in outcomes
+        if code != compiled_epa.FAILED
+    }
 
 
 def _epsilon_l1_block(
-    W: np.ndarray, iterations: int
+    W: np.ndarray, iterations: int, compiled: bool
 ) -> Iterator[tuple[float, QualityStatus, int, int, str]]:
     """:func:`_epsilon_l1_batch` of one block. For all its grasps at once: ranks,
     ``iterations`` steps of :func:`_separated`, the support points along ``_START``
     and whether they span R^6 (if they do, the set is not flat); then, for each grasp
-    still undecided, the EPA of the module docstring.
+    still undecided, the EPA of the module docstring: compiled, for all of them at
+    once, if ``compiled``; on qhull's hulls where not, or where the compiled search
+    failed.
     """
     n = len(W)
     rank = _ranks(np.linalg.svd(W, compute_uv=False))
@@ -533,11 +590,15 @@ def _epsilon_l1_block(
     rest = undecided[~spans[undecided]]
     flat = np.zeros(n, dtype=bool)
     flat[rest] = _ranks(np.linalg.svd(W[rest] - W[rest, :, :1], compute_uv=False)) < 6
+    searched = undecided[~flat[undecided]]
+    fast = _compiled_search(points, start, spans, searched) if compiled else {}
     for i, r in enumerate(rank.tolist()):
         if r < 6:
             yield 0.0, QualityStatus.RANK_DEFICIENT, r, 0, ""
         elif separated[i] or flat[i]:
             yield 0.0, QualityStatus.ORIGIN_NOT_INTERIOR, r, 0, ""
+        elif i in fast:
+            yield fast[i]
         else:
             found = _PointSet(points[i])
             S = found.new_points(start[i])
@@ -745,8 +806,8 @@ def evaluate_grasps(
     primitive wrenches and singular values are built in batch, ``chunk``
     grasps at a time (memory O(chunk), results equal for any chunk); ranks,
     proofs of no force closure and search starts for blocks of them (module
-    docstring); the epsilon search runs per grasp still undecided, and decides
-    force closure too (epsilon L1 > 0).
+    docstring); the epsilon search (compiled where numba imports) runs on the grasps
+    still undecided, and decides force closure too (epsilon L1 > 0).
     Equal to one-by-one :func:`force_closure` and :func:`ferrari_canny` on
     ``Grasp.from_points_normals(...)``.
     """
