@@ -24,6 +24,7 @@ on shards of the grasp arrays.
 from __future__ import annotations
 
 import collections
+import os
 import pickle
 import sys
 import threading
@@ -178,6 +179,17 @@ def local_client(n_workers: int) -> Any:
             n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None
         )
     return distributed.Client(cluster)
+
+
+def trimming_workers(client: Any) -> list[str]:
+    """Addresses of the cluster's workers that run with ``MALLOC_TRIM_THRESHOLD_`` set
+    (Dask's nanny default: a sweep is slower there, see :data:`UNSET_WORKER_ENVIRON`)."""
+    found = client.run(_trim_threshold)
+    return sorted(address for address, value in found.items() if value is not None)
+
+
+def _trim_threshold() -> str | None:
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
 
 def connect(address: str) -> Any:

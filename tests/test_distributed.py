@@ -31,13 +31,20 @@ def _trim_threshold() -> str | None:
     return os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
 
-def test_local_workers_keep_glibcs_malloc_thresholds(monkeypatch):
+def test_local_workers_keep_glibcs_malloc_thresholds(monkeypatch, capsys):
     """Dask's default nannies set MALLOC_TRIM_THRESHOLD_ (a sweep chunk then runs
-    1.3-1.6x slower); the workers of local_client keep glibc's dynamic thresholds."""
+    1.3-1.6x slower); the workers of local_client keep glibc's dynamic thresholds, and
+    the command line warns of a scheduler whose workers do not."""
+    from statics.cli.main import main
+
     monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
     ours = distributed.local_client(1)
     try:
         assert set(ours.run(_trim_threshold).values()) == {None}
+        assert distributed.trimming_workers(ours) == []
+        command = ["evaluate", "--random", "20", "--no-progress"]
+        assert main([*command, "--scheduler", ours.cluster.scheduler_address]) == 0
+        assert "MALLOC_TRIM_THRESHOLD_" not in capsys.readouterr().err
     finally:
         cluster = ours.cluster
         ours.close()
@@ -45,6 +52,9 @@ def test_local_workers_keep_glibcs_malloc_thresholds(monkeypatch):
     default = distributed_module.LocalCluster(n_workers=1, processes=True, dashboard_address=None)
     with distributed_module.Client(default) as c:
         assert set(c.run(_trim_threshold).values()) == {"65536"}
+        assert distributed.trimming_workers(c) == list(c.nthreads())
+        assert main([*command, "--scheduler", default.scheduler_address]) == 0
+        assert "1 of 1 workers run with MALLOC_TRIM_THRESHOLD_ set" in capsys.readouterr().err
     default.close()
 
 

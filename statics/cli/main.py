@@ -243,6 +243,14 @@ def _dask_client(args: argparse.Namespace) -> Iterator[Any]:
     client = None
     if args.scheduler is not None:
         client = distributed.connect(args.scheduler)
+        slow = distributed.trimming_workers(client)
+        if slow:
+            print(
+                f"statics: {len(slow)} of {len(client.nthreads())} workers run with "
+                "MALLOC_TRIM_THRESHOLD_ set (Dask's nanny default), which makes this work "
+                "1.3-1.6x slower there; the README's section on Dask shows how to unset it",
+                file=sys.stderr,
+            )
     elif args.workers is not None:
         client = distributed.local_client(args.workers)
     try:
