@@ -242,7 +242,11 @@ def test_linf_equals_the_explicit_minkowski_sum(model, k, edges, rng):
 #: Both L1 searches: on qhull's hulls, and compiled (where numba imports).
 SEARCHES = [
     pytest.param(False, id="qhull"),
-    pytest.param(True, id="compiled", marks=pytest.mark.skipif(not q.COMPILED, reason="no numba")),
+    pytest.param(
+        True,
+        id="compiled",
+        marks=pytest.mark.skipif(not q.search_is_compiled(), reason="no numba"),
+    ),
 ]
 
 

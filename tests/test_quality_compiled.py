@@ -54,7 +54,7 @@ def compiled_statuses(W: np.ndarray) -> np.ndarray:
 
 
 def test_the_compiled_search_runs_where_numba_imports():
-    assert q.COMPILED
+    assert q.search_is_compiled()
 
 
 @pytest.mark.parametrize(

@@ -59,7 +59,7 @@ rules out a flat set. The search then runs on the others only. On the
 benchmark's grasps (about half in force closure) that is about 0.8 ms per grasp
 on a 2-core machine, 1.4-1.5x the throughput of searching every grasp from
 ``+-e_i``, and qhull's hulls and additions take 70-85 % of it: qhull's per-call
-overhead dominates hulls this small. So where numba imports (:data:`COMPILED`,
+overhead dominates hulls this small. So where numba imports (:func:`search_is_compiled`,
 the ``fast`` extra) the L1 search runs compiled instead,
 :mod:`statics.analysis.compiled_epa`: the same search, on a hull of S kept by
 beneath-beyond insertion, for all of a block's searched grasps in one call, about
@@ -72,9 +72,11 @@ epsilons (within 1e-15 relative on the benchmark's grasps).
 from __future__ import annotations
 
 import enum
+import functools
 import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
+from types import ModuleType
 from typing import Protocol
 
 import numpy as np
@@ -91,13 +93,22 @@ from statics.model.spatial import wrench_adjoints
 from statics.solvers import RANK_TOLERANCE, highs_lp, numerical_rank, rank_from_singular_values
 from statics.validation import as_array, as_int, as_real
 
-try:  # the compiled search needs numba (the `fast` extra); without it, qhull's runs
-    from statics.analysis import compiled_epa
-except ImportError:
-    compiled_epa = None  # type: ignore[assignment]
 
-#: Whether the L1 search (ferrari_canny, evaluate_grasps) runs compiled: numba imports.
-COMPILED = compiled_epa is not None
+@functools.cache
+def _compiled_epa() -> ModuleType | None:
+    """:mod:`statics.analysis.compiled_epa`, imported on the first search (numba takes
+    0.3 s and 150 MB to import); None where numba (the `fast` extra) does not import."""
+    try:
+        from statics.analysis import compiled_epa
+    except ImportError:
+        return None
+    return compiled_epa
+
+
+def search_is_compiled() -> bool:
+    """Whether the L1 search (ferrari_canny, evaluate_grasps) runs compiled: numba imports."""
+    return _compiled_epa() is not None
+
 
 #: Epsilons at or below this [N] count as zero: the origin is not strictly inside.
 EPSILON_TOLERANCE = 1e-10
@@ -517,11 +528,14 @@ def _separated(points: np.ndarray, iterations: int) -> np.ndarray:
 
 
 def _epsilon_l1_batch(
-    W: np.ndarray, iterations: int, compiled: bool = COMPILED
+    W: np.ndarray, iterations: int, compiled: bool | None = None
 ) -> Iterator[tuple[float, QualityStatus, int, int, str]]:
     """Epsilon of ``conv(columns of W[n])`` (n, 6, g, torques scaled) for n grasps,
     SEARCH_BLOCK grasps at a time: value, status, rank, facets, message each. The
-    search runs compiled if ``compiled`` (which needs numba), else on qhull's hulls."""
+    search runs compiled if ``compiled`` (which needs numba; None: where numba
+    imports), else on qhull's hulls."""
+    if compiled is None:
+        compiled = search_is_compiled()
     for start in range(0, len(W), SEARCH_BLOCK):
         yield from _epsilon_l1_block(W[start : start + SEARCH_BLOCK], iterations, compiled)
 
@@ -533,6 +547,8 @@ def _compiled_search(
     ``points[i]`` (n, g, 6) of ``grasps`` (rank 6, not flat) from the support points
     ``start[i]`` (n, 7): at once where those span R^6 (``spans``), else one by one from
     them and :func:`_spanning`'s. Results by grasp, except where the search failed."""
+    compiled_epa = _compiled_epa()
+    assert compiled_epa is not None, "the compiled search needs numba"
     status = {
         compiled_epa.OK: QualityStatus.OK,
         compiled_epa.NOT_INTERIOR: QualityStatus.ORIGIN_NOT_INTERIOR,
