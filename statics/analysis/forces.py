@@ -600,7 +600,7 @@ class ContactForceSolver:
             iterations[i] = result.iterations
             if result.status is not ForceStatus.OPTIMAL:
                 return None
-            return result.forces, self._problem.duals()[1]  # the main QP's: its last solve
+            return result.forces, lambda: self._problem.duals()[1]  # the main QP's last solve
 
         cache = self._active_sets
         if cache is None:

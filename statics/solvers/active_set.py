@@ -303,12 +303,16 @@ REPAIRS = 3
 #: Problems per chunk of :func:`solve_family`.
 CHUNK = 4096
 #: A solver's set is tried on the rest of its chunk after every solve while such tries
-#: certify something; after a try that certified nothing the solves between tries double,
-#: up to this many (so that families where every problem has its own set pay little).
+#: certify something; after a try that certified nothing the solves between tries grow
+#: PROBE_GROWTH-fold, up to this many (so that families where every problem has its own
+#: set pay little: at 16 x 32 with random wrenches, under 2 % of the solves' time).
 MAX_PROBE_INTERVAL = 256
+#: Growth of the solves between tries after a try that certified nothing.
+PROBE_GROWTH = 4
 
-#: What a solver returns for one problem: its optimum and inequality multipliers, or None.
-Optimum = tuple[np.ndarray, np.ndarray] | None
+#: What a solver returns for one problem: its optimum and a reader of its inequality
+#: multipliers (called, if at all, before the solver's next problem), or None.
+Optimum = tuple[np.ndarray, Callable[[], np.ndarray]] | None
 
 
 def solve_family(
@@ -340,7 +344,8 @@ def solve_family(
             probe = pending.size > 0 and since_try >= interval
             if optimum is None or not (polish or probe):
                 continue
-            learned = cache.learn(*optimum, B[i])
+            x, multipliers = optimum
+            learned = cache.learn(x, multipliers(), B[i])
             if learned is None:
                 continue
             if polish:
@@ -350,7 +355,7 @@ def solve_family(
             before = pending.size
             pending = _accept(cache, learned, B, pending, certified, X)
             hit = pending.size < before
-            interval = 1 if hit else min(2 * interval, MAX_PROBE_INTERVAL)
+            interval = 1 if hit else min(PROBE_GROWTH * interval, MAX_PROBE_INTERVAL)
             since_try = 0
     return certified, X
 
