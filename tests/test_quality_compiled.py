@@ -1,5 +1,8 @@
 """The compiled L1 epsilon search (numba) against qhull's search and the full qhull hull."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
@@ -55,6 +58,17 @@ def compiled_statuses(W: np.ndarray) -> np.ndarray:
 
 def test_the_compiled_search_runs_where_numba_imports():
     assert q.search_is_compiled()
+
+
+def test_numba_is_imported_by_the_first_search_not_by_import_statics():
+    """numba costs 0.3 s and 150 MB to import: only an L1 search brings it in."""
+    script = (
+        "import sys, statics; before = 'numba' in sys.modules; "
+        "statics.evaluate_grasps(*statics.random_sphere_grasps(2, 4, seed=0), mu=0.5); "
+        "print(before, 'numba' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "True"]
 
 
 @pytest.mark.parametrize(
