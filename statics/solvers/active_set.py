@@ -303,11 +303,12 @@ REPAIRS = 3
 #: Problems per chunk of :func:`solve_family`.
 CHUNK = 4096
 #: A solver's set is tried on the rest of its chunk after every solve while such tries
-#: certify something; after a try that certified nothing the solves between tries grow
-#: PROBE_GROWTH-fold, up to this many (so that families where every problem has its own
-#: set pay little: at 16 x 32 with random wrenches, under 2 % of the solves' time).
+#: certify something; after a try that certified nothing the solves between tries grow,
+#: up to this many (so that families where every problem has its own set pay little:
+#: at 16 x 32 with random wrenches, under 2 % of the solves' time).
 MAX_PROBE_INTERVAL = 256
-#: Growth of the solves between tries after a try that certified nothing.
+#: Growth of the solves between tries after one that certified nothing, until a try
+#: certifies something; from then on they double (the family's sets recur).
 PROBE_GROWTH = 4
 
 #: What a solver returns for one problem: its optimum and a reader of its inequality
@@ -330,7 +331,7 @@ def solve_family(
     N = len(B)
     certified = np.zeros(N, dtype=bool)
     X = np.zeros((N, cache.dim))
-    interval, since_try = 1, 0
+    interval, since_try, growth = 1, 0, PROBE_GROWTH
     for start in range(0, N, CHUNK):
         pending = np.arange(start, min(N, start + CHUNK))
         ok, x = cache.certify_proven(B[pending])
@@ -355,7 +356,8 @@ def solve_family(
             before = pending.size
             pending = _accept(cache, learned, B, pending, certified, X)
             hit = pending.size < before
-            interval = 1 if hit else min(PROBE_GROWTH * interval, MAX_PROBE_INTERVAL)
+            growth = 2 if hit else growth  # sets recur here: keep trying them often
+            interval = 1 if hit else min(growth * interval, MAX_PROBE_INTERVAL)
             since_try = 0
     return certified, X
 
