@@ -345,8 +345,8 @@ def solve_family(
             probe = pending.size > 0 and since_try >= interval
             if optimum is None or not (polish or probe):
                 continue
-            x, multipliers = optimum
-            learned = cache.learn(x, multipliers(), B[i])
+            x_i, multipliers = optimum
+            learned = cache.learn(x_i, multipliers(), B[i])
             if learned is None:
                 continue
             if polish:
