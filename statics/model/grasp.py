@@ -48,6 +48,7 @@ class Grasp:
         self._slices = tuple(slice(int(a), int(b)) for a, b in itertools.pairwise(offsets))
         self._G = _read_only(np.hstack([c.grasp_block for c in contacts]))
         self._blocks: dict[tuple[int, ConeApproximation], tuple[np.ndarray, ...]] = {}
+        self._cones: dict[tuple[int, ConeApproximation], tuple[PolyhedralCone, ...]] = {}
 
     @classmethod
     def from_points_normals(
@@ -106,10 +107,13 @@ class Grasp:
         edges: int = DEFAULT_EDGES,
         approximation: ConeApproximation | str = ConeApproximation.INNER,
     ) -> tuple[PolyhedralCone, ...]:
-        """The polyhedral cone of each contact."""
-        return tuple(
-            polyhedral_cone(c.model, c.mu, c.gamma, edges, approximation) for c in self._contacts
-        )
+        """The polyhedral cone of each contact (built once per (edges, approximation))."""
+        key = (edges, ConeApproximation.parse(approximation))
+        if key not in self._cones:
+            self._cones[key] = tuple(
+                polyhedral_cone(c.model, c.mu, c.gamma, *key) for c in self._contacts
+            )
+        return self._cones[key]
 
     def span_matrix(
         self,
