@@ -45,11 +45,16 @@ DEFAULT_CHUNK_SIZE = 1024
 #: Chunks submitted to a cluster per worker thread before the first result is collected.
 IN_FLIGHT_PER_THREAD = 2
 
-#: Dask's nannies start workers with ``MALLOC_TRIM_THRESHOLD_=65536``. Setting it turns
-#: off glibc's dynamic mmap threshold, so every array above 128 KiB is mapped and
-#: unmapped again: a sweep chunk then runs 1.3-1.6x slower on a worker than here.
-#: The workers of :func:`local_client` keep glibc's defaults.
-UNSET_WORKER_ENVIRON = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+#: The allocator settings of the workers of :func:`local_client` (Dask configuration).
+#: Dask's nannies start workers with ``MALLOC_TRIM_THRESHOLD_=65536``, which turns off
+#: glibc's dynamic mmap threshold, so every array above 128 KiB is mapped and unmapped
+#: again; it is left unset. Tasks run in a worker thread, whose own glibc arena was
+#: seen to make a sweep chunk up to 1.9x slower than in a main thread; with
+#: ``MALLOC_ARENA_MAX=1`` every thread allocates from the main arena.
+WORKER_ENVIRON = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.nanny.pre-spawn-environ.MALLOC_ARENA_MAX": 1,
+}
 
 R = TypeVar("R")
 
@@ -174,7 +179,7 @@ def local_client(n_workers: int) -> Any:
     distributed = _distributed()
     import dask
 
-    with dask.config.set({UNSET_WORKER_ENVIRON: None}):
+    with dask.config.set(WORKER_ENVIRON):
         cluster = distributed.LocalCluster(
             n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None
         )
@@ -183,7 +188,7 @@ def local_client(n_workers: int) -> Any:
 
 def trimming_workers(client: Any) -> list[str]:
     """Addresses of the cluster's workers that run with ``MALLOC_TRIM_THRESHOLD_`` set
-    (Dask's nanny default: a sweep is slower there, see :data:`UNSET_WORKER_ENVIRON`)."""
+    (Dask's nanny default: a sweep is slower there, see :data:`WORKER_ENVIRON`)."""
     found = client.run(_trim_threshold)
     return sorted(address for address, value in found.items() if value is not None)
 

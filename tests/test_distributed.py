@@ -31,16 +31,22 @@ def _trim_threshold() -> str | None:
     return os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
 
+def _arena_max() -> str | None:
+    return os.environ.get("MALLOC_ARENA_MAX")
+
+
 def test_local_workers_keep_glibcs_malloc_thresholds(monkeypatch, capsys):
     """Dask's default nannies set MALLOC_TRIM_THRESHOLD_ (a sweep chunk then runs
-    1.3-1.6x slower); the workers of local_client keep glibc's dynamic thresholds, and
-    the command line warns of a scheduler whose workers do not."""
+    1.3-1.6x slower); the workers of local_client keep glibc's dynamic thresholds and
+    allocate from one arena, and the command line warns of a scheduler whose workers
+    do not keep the thresholds."""
     from statics.cli.main import main
 
     monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
     ours = distributed.local_client(1)
     try:
         assert set(ours.run(_trim_threshold).values()) == {None}
+        assert set(ours.run(_arena_max).values()) == {"1"}
         assert distributed.trimming_workers(ours) == []
         command = ["evaluate", "--random", "20", "--no-progress"]
         assert main([*command, "--scheduler", ours.cluster.scheduler_address]) == 0
