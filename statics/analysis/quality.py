@@ -84,7 +84,12 @@ import numpy.typing as npt
 from scipy.spatial import ConvexHull, QhullError
 
 from statics.choices import Choice
-from statics.exceptions import InvalidValueError, ResourceLimitError, ShapeError
+from statics.exceptions import (
+    InvalidValueError,
+    MissingDependencyError,
+    ResourceLimitError,
+    ShapeError,
+)
 from statics.limits import MAX_BATCH_BYTES, MAX_CONTACTS, batch_bytes
 from statics.model.cones import DEFAULT_EDGES, ConeApproximation, polyhedral_cone
 from statics.model.contacts import ContactModel, tangent_frames
@@ -548,7 +553,8 @@ def _compiled_search(
     ``start[i]`` (n, 7): at once where those span R^6 (``spans``), else one by one from
     them and :func:`_spanning`'s. Results by grasp, except where the search failed."""
     compiled_epa = _compiled_epa()
-    assert compiled_epa is not None, "the compiled search needs numba"
+    if compiled_epa is None:
+        raise MissingDependencyError("numba", "fast")
     status = {
         compiled_epa.OK: QualityStatus.OK,
         compiled_epa.NOT_INTERIOR: QualityStatus.ORIGIN_NOT_INTERIOR,
