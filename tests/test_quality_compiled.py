@@ -182,3 +182,20 @@ def test_compiled_search_reports_its_failures():
     assert fine[1] == compiled_epa.OK and fine[0] == pytest.approx(1 / np.sqrt(6), abs=1e-15)
     repeated = np.array([0, 1, 2, 3, 4, 5, 5])
     assert compiled_epa.search(points, repeated, 4, 1e-10, 1e-9)[:2] == (0.0, compiled_epa.FAILED)
+
+
+def test_new_facets_must_pair_up_on_their_ridges_through_the_new_point():
+    """Cones from a new point 9 over a horizon: the boundary of a 4-simplex's cone (the
+    6 ridges of the simplex {0..5}) pairs up; without one cone it does not; nor does a
+    pinched horizon, two such boundaries sharing the face {0, 1, 2, 3} (its ridge through
+    9 lies in four cones)."""
+
+    def cones(vertex_sets):
+        ridges = [sorted(set(v) - {u}) for v in vertex_sets for u in v]
+        return np.array([[*r, 9] for r in ridges])
+
+    sphere = cones([range(6)])
+    assert compiled_epa._cones_paired(sphere, len(sphere))
+    assert not compiled_epa._cones_paired(sphere, len(sphere) - 1)
+    pinched = cones([range(6), (0, 1, 2, 3, 7, 8)])
+    assert not compiled_epa._cones_paired(pinched, len(pinched))

@@ -26,7 +26,9 @@ edge matrix's R factor <= DEGENERATE times the largest before it) or without c m
 than ``tol`` inside, a point of S more than ``accept`` above a new facet, a ridge of
 more than two seen facets, a support point found before while the bounds have not
 met, a start without 7 affinely independent points (heights > ``accept``), or S of
-MAX_VERTICES points.
+MAX_VERTICES points. The surface stays closed: where the new facets do not meet in
+exactly two on every ridge through x (a pinched horizon), the search fails too
+(:func:`_cones_paired`).
 """
 
 from __future__ import annotations
@@ -183,6 +185,56 @@ def _grown(hull: Hull, nf: int, rows: int) -> Hull:
     return grown
 
 
+@njit(cache=True, inline="always")
+def _ridge_key(vertices: np.ndarray, f: int, omitted: int) -> int:
+    """The key of the ridge of facet f without its vertex at ``omitted``: the other 5
+    positions, KEY_BITS bits each."""
+    key = 0
+    for i in range(6):
+        if i != omitted:
+            key = (key << KEY_BITS) | vertices[f, i]
+    return key
+
+
+@njit(cache=True, inline="always")
+def _slot(table: np.ndarray, key: int) -> int:
+    """The slot of ``key`` in the open-addressing ``table`` (-1 for an empty slot; its
+    size a power of two): where it is, or the empty slot where it goes."""
+    mask = len(table) - 1
+    h = (key ^ (key >> 17) ^ (key >> 31) ^ (key >> 43)) & mask
+    while table[h] != -1 and table[h] != key:
+        h = (h + 1) & mask
+    return h
+
+
+@njit(cache=True)
+def _cones_paired(cones: np.ndarray, nc: int) -> bool:
+    """Whether the ``nc`` new facets ``cones`` (a horizon ridge each, then x) meet in
+    exactly two on each of their ridges through x.
+
+    Then the surface stays closed: the ridges of unseen facets are unchanged, a ridge
+    of two seen facets goes with them, and a horizon ridge (of one seen facet) passes
+    from that facet to its cone. A pinched horizon (seen facets meeting at a lower face
+    only) gives a ridge through x of four cones. The 5 nc ridges counted are all paired
+    exactly when none is counted thrice and there are 5 nc / 2 distinct ones."""
+    size = 16
+    while size < 10 * nc:
+        size *= 2
+    table = np.full(size, -1, np.int64)
+    count = np.zeros(size, np.int64)
+    distinct = 0
+    for e in range(5 * nc):
+        key = _ridge_key(cones, e // 5, e % 5)
+        h = _slot(table, key)
+        if table[h] == -1:
+            table[h] = key
+            distinct += 1
+        count[h] += 1
+        if count[h] > 2:
+            return False
+    return 2 * distinct == 5 * nc
+
+
 @njit(cache=True)
 def _insert(
     S: np.ndarray,
@@ -222,14 +274,8 @@ def _insert(
     for h in range(size):
         table[h] = -1
     for e in range(6 * nv):
-        f, omitted = seen[e // 6], e % 6
-        key = 0
-        for i in range(6):
-            if i != omitted:
-                key = (key << KEY_BITS) | vertices[f, i]
-        h = (key ^ (key >> 17) ^ (key >> 31) ^ (key >> 43)) & (size - 1)
-        while table[h] != -1 and table[h] != key:
-            h = (h + 1) & (size - 1)
+        key = _ridge_key(vertices, seen[e // 6], e % 6)
+        h = _slot(table, key)
         if table[h] == -1:
             table[h], owner[h] = key, e
         count[h] += 1
@@ -252,6 +298,8 @@ def _insert(
             cones[2][nc] = offset
             cones[3][nc] = np.nan
             nc += 1
+    if not _cones_paired(cones[0], nc):
+        return False, ns, nf, hull
     if nf - nv + nc > len(offsets):
         hull = _grown(hull, nf, 2 * (nf - nv + nc))
     for c in range(nc):  # into the seen facets' places first, then appended
