@@ -185,10 +185,10 @@ def test_compiled_search_reports_its_failures():
 
 
 def test_new_facets_must_pair_up_on_their_ridges_through_the_new_point():
-    """Cones from a new point 9 over a horizon: the boundary of a 4-simplex's cone (the
-    6 ridges of the simplex {0..5}) pairs up; without one cone it does not; nor does a
-    pinched horizon, two such boundaries sharing the face {0, 1, 2, 3} (its ridge through
-    9 lies in four cones)."""
+    """Cones from a new point 9 over a horizon: over the boundary of the simplex {0..5}
+    (its 6 ridges) they pair up; without one cone they do not; nor over a pinched
+    horizon, two such boundaries sharing the face {0, 1, 2, 3} (whose ridge through 9
+    lies in four cones)."""
 
     def cones(vertex_sets):
         ridges = [sorted(set(v) - {u}) for v in vertex_sets for u in v]
