@@ -63,10 +63,11 @@ overhead dominates hulls this small. So where numba imports (:func:`search_is_co
 the ``fast`` extra) the L1 search runs compiled instead,
 :mod:`statics.analysis.compiled_epa`: the same search, on a hull of S kept by
 beneath-beyond insertion, for all of a block's searched grasps in one call, about
-0.25 ms per grasp in all (3.5x). A grasp on which the compiled hull is doubtful
+0.3 ms per grasp in all (about 3x). A grasp on which the compiled hull is doubtful
 (its status FAILED: a facet degenerate or beyond tolerance, new facets that do not
-close the surface, a start thinner than HULL_TOLERANCE) is searched on qhull's hulls, so both give the same statuses and
-epsilons (within 1e-15 relative on the benchmark's grasps).
+close the surface, a start thinner than HULL_TOLERANCE) is searched on qhull's hulls,
+so both give the same statuses and epsilons (within 1e-15 relative on the benchmark's
+grasps).
 """
 
 from __future__ import annotations
