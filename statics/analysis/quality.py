@@ -431,6 +431,15 @@ def _spanning(found: _Vertices, S: np.ndarray) -> np.ndarray:
     return S
 
 
+def _started(points: np.ndarray, start: np.ndarray, spans: bool) -> tuple[_PointSet, np.ndarray]:
+    """The point set ``points`` (g, 6) with the support points ``start`` found, and the
+    search's first vertices: those, completed by :func:`_spanning` unless they ``spans``
+    R^6 already."""
+    found = _PointSet(points)
+    S = found.new_points(start)
+    return found, S if spans else _spanning(found, S)
+
+
 def _expand(
     found: _Vertices, S: np.ndarray, rank: int
 ) -> tuple[float, QualityStatus, int, int, str]:
@@ -570,8 +579,7 @@ def _compiled_search(
     )
     outcomes = list(zip(at_once.tolist(), values.tolist(), codes.tolist(), facets.tolist()))
     for i in grasps[~spans[grasps]].tolist():
-        found = _PointSet(points[i])
-        _spanning(found, found.new_points(start[i]))
+        found, _ = _started(points[i], start[i], False)
         value, code, count = compiled_epa.search(
             np.ascontiguousarray(points[i]),
             np.flatnonzero(found.found),
@@ -623,9 +631,7 @@ def _epsilon_l1_block(
         elif i in fast:
             yield fast[i]
         else:
-            found = _PointSet(points[i])
-            S = found.new_points(start[i])
-            yield _expand(found, S if spans[i] else _spanning(found, S), r)
+            yield _expand(*_started(points[i], start[i], spans[i]), r)
 
 
 def _contact_blocks(
