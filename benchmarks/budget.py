@@ -11,7 +11,7 @@ which creates the thread's ``pin.Data``), every Pinocchio call it makes
 and the ``SE3`` products, inverses and adjoints; not the ``SE3`` constructors)
 every PIQP call (``setup``, ``update``, ``solve``) and every LAPACK call of
 the certificates that make the forces and the capacity exact optima
-(``numpy.linalg.solve``, ``scipy.linalg.qr``) is recorded with its arguments
+(``numpy.linalg.solve``, LAPACK's ``dgesv`` and ``dgeqp3``) is recorded with its arguments
 (the functions are wrapped while that one budget runs, then restored);
 replaying those calls bare is the cost of the work itself. The replay must
 reproduce the recorded outputs (Pinocchio's arrays, PIQP's solutions, the
@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 import piqp
-import scipy.linalg
+import scipy.linalg.lapack
 
 import robots
 from benchmarks.report import Report, Target, doc_body, format_time, measured_dict, spread, table
@@ -68,7 +68,7 @@ PIQP_CALLS = [
     for solver in (piqp.DenseSolver, piqp.SparseSolver)
     for name in ("setup", "update", "solve")
 ]
-LAPACK_CALLS = [(np.linalg, "solve"), (scipy.linalg, "qr")]
+LAPACK_CALLS = [(np.linalg, "solve"), *((scipy.linalg.lapack, f) for f in ("dgesv", "dgeqp3"))]
 STEPS = ("kinematics", "grasp_map", "forces", "torques", "capacity", "total")
 
 
@@ -107,7 +107,10 @@ def recording(targets: Sequence[tuple[Any, str]]) -> Iterator[list[Call]]:
 
 
 def array_output(result: Any) -> np.ndarray | None:
-    """A copy of an array result (PIQP's solutions are read from the solvers instead)."""
+    """A copy of an array result, or of the first of a tuple (LAPACK's factors); PIQP's
+    solutions are read from the solvers instead."""
+    if isinstance(result, tuple) and result:
+        result = result[0]
     return result.copy() if isinstance(result, np.ndarray) else None
 
 
@@ -121,8 +124,8 @@ def replay_error(calls: Sequence[Call], solutions: Sequence[np.ndarray]) -> floa
     """Replay, then the largest difference from the recorded outputs and PIQP solutions."""
     errors = [0.0]
     for call in calls:
-        output = call.fn(*call.args, **call.kwargs)
-        if call.output is not None:
+        output = array_output(call.fn(*call.args, **call.kwargs))
+        if call.output is not None and output is not None:
             errors.append(float(np.max(np.abs(output - call.output), initial=0.0)))
     for solver, x in zip(piqp_solvers(calls), solutions):
         errors.append(float(np.max(np.abs(solver.result.x - x))))

@@ -7,8 +7,9 @@ arm poses drawn around the grasp (hand at its grasp), measured in one run:
 - ``statics.sweep`` serial;
 - the floor: every solver call that sweep makes, recorded while it runs and
   replayed bare: PIQP's (setups, ``update``, solves) and the LAPACK solves of
-  the certificates (``numpy.linalg.solve``: the certified vertices of the
-  capacity LPs and the active sets of the min-norm forces), plus the Pinocchio
+  the certificates (``numpy.linalg.solve`` and LAPACK's ``dgesv``: the
+  certified vertices of the capacity LPs and the active sets of the min-norm
+  forces), plus the Pinocchio
   kinematics of each q (``computeJointJacobians``, ``updateFramePlacements``,
   four ``getFrameJacobian``, ``computeGeneralizedGravity``);
 - the bare calls of a sweep that would solve every problem with PIQP: the
@@ -40,6 +41,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 import piqp
+import scipy.linalg.lapack
 
 import robots
 import statics
@@ -70,12 +72,17 @@ def rate(fn: Any, n: int, repeats: int) -> float:
     return n / best
 
 
+#: The LAPACK solves of the certificates: numpy's (stacked systems) and ``dgesv`` itself
+#: (:mod:`statics.solvers.dense`), by name: where each is looked up, and the function.
+LAPACK_SOLVES = {"numpy solve": (np.linalg, "solve"), "dgesv": (scipy.linalg.lapack, "dgesv")}
+LAPACK_FUNCTIONS = {name: getattr(owner, a) for name, (owner, a) in LAPACK_SOLVES.items()}
+
+
 def recorded_calls(assembly: Any, Q: np.ndarray) -> list[tuple[str, tuple, dict]]:
-    """The solver calls of one sweep, in order: ("setup"|"update"|"solve"|"lapack", args,
-    kwargs), PIQP's and ``numpy.linalg.solve``'s."""
+    """The solver calls of one sweep, in order: (name, args, kwargs), PIQP's ("setup",
+    "update", "solve") and the LAPACK solves' (the names of :data:`LAPACK_SOLVES`)."""
     calls: list[tuple[str, tuple, dict]] = []
     originals = {name: getattr(piqp.DenseSolver, name) for name in ("setup", "update", "solve")}
-    lapack = np.linalg.solve
 
     def recorder(name: str, fn: Any, method: bool) -> Any:
         def call(*args: Any, **kwargs: Any) -> Any:
@@ -89,12 +96,14 @@ def recorded_calls(assembly: Any, Q: np.ndarray) -> list[tuple[str, tuple, dict]
     try:
         for name, fn in originals.items():
             setattr(piqp.DenseSolver, name, recorder(name, fn, True))
-        np.linalg.solve = recorder("lapack", lapack, False)
+        for name, (owner, attribute) in LAPACK_SOLVES.items():
+            setattr(owner, attribute, recorder(name, getattr(owner, attribute), False))
         statics.sweep(assembly, Q, chunk_size=len(Q))
     finally:
         for name, fn in originals.items():
             setattr(piqp.DenseSolver, name, fn)
-        np.linalg.solve = lapack
+        for name, (owner, attribute) in LAPACK_SOLVES.items():
+            setattr(owner, attribute, LAPACK_FUNCTIONS[name])
     return calls
 
 
@@ -111,9 +120,9 @@ def bare_replay(assembly: Any, Q: np.ndarray, calls: list[tuple[str, tuple, dict
         pin.computeGeneralizedGravity(model, data, q)
     solver = piqp_solver()
     for name, args, kwargs in calls:
-        if name == "lapack":
+        if name in LAPACK_FUNCTIONS:
             try:
-                np.linalg.solve(*args, **kwargs)
+                LAPACK_FUNCTIONS[name](*args, **kwargs)
             except np.linalg.LinAlgError:
                 pass
         elif name == "setup":

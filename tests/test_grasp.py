@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 import statics
-from statics import Contact, Grasp
+from statics import Contact, ContactModel, Grasp, polyhedral_cone
 
 SEED_G = np.array(
     [
@@ -109,6 +109,33 @@ def test_stacked_span_faces_and_primitive_wrenches(rng):
         assert np.count_nonzero(block) == np.count_nonzero(cone.span)
         col += cone.span.shape[1]
     assert grasp.span_matrix(edges=6) is F  # built once
+
+
+def test_each_contact_gets_the_cone_of_its_own_friction():
+    """Contacts of equal friction share one cone; a contact of other friction (or another
+    model) gets its own, with its own coefficients in its block of ``H``."""
+    soft, point = ContactModel.SOFT_FINGER, ContactModel.POINT
+    frictions = [(soft, 0.5, 0.01), (soft, 0.5, 0.01), (soft, 0.2, 0.01), (point, 0.5, 0.0)]
+    grasp = Grasp(
+        [
+            Contact.from_point_normal(p, -np.asarray(p, float), model, mu, gamma)
+            for p, (model, mu, gamma) in zip(
+                [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]], frictions
+            )
+        ]
+    )
+    cones = grasp.cones(edges=8)
+    assert [(c.model, c.mu, c.gamma) for c in cones] == frictions
+    assert cones[0] is cones[1] and cones[2] is not cones[0]
+    H = grasp.face_matrix(edges=8)
+    row = 0
+    for s, (model, mu, gamma), cone in zip(grasp.slices, frictions, cones):
+        block = H[row : row + cone.faces.shape[0], s]
+        np.testing.assert_array_equal(block, polyhedral_cone(model, mu, gamma, 8).faces)
+        row += cone.faces.shape[0]
+    # A tangential force of 0.3 f_n fits mu = 0.5 but not mu = 0.2: the faces differ.
+    f = np.array([0.3, 0.0, 1.0, 0.0])
+    assert cones[0].margin(f) > 0.0 > cones[2].margin(f)
 
 
 def test_split_and_slices(rng):

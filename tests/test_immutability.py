@@ -72,6 +72,8 @@ def test_mutating_every_budget_input_after_the_call_changes_nothing(assemblies):
         with pytest.raises(ValueError):
             array[0] = 42.0
     with pytest.raises(ValueError):
+        b.contact_poses[0, 0, 3] = 42.0
+    with pytest.raises(ValueError):
         b.forces.forces[0] = 42.0
     with pytest.raises(ValueError):
         b.contacts[0].force[0] = 42.0

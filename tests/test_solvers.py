@@ -18,6 +18,7 @@ from statics.solvers import (
     PiqpProblem,
     QpSolver,
     SolverStatus,
+    dense,
     highs_lp,
     numerical_rank,
     qp_problem,
@@ -166,6 +167,32 @@ def test_piqp_version_gate():
     for old in ("0.6.4", "0.5.2", "0.4.1", "unknown"):
         with pytest.raises(ImportError, match=r"piqp>=0\.7"):
             check_piqp_version(old)
+
+
+# --- dense solves -------------------------------------------------------------------------
+
+
+def test_dense_solve_is_lapacks_lu_solve(rng):
+    """``dense.solve`` solves what numpy's solve does (one and several right-hand sides, the
+    inputs left unchanged), and answers None on an exactly singular matrix, where numpy
+    raises; a matrix singular only to rounding is solved (its answer is the caller's to
+    check, as the certificates do with their residual bounds)."""
+    for n in (1, 6, 23, 60):
+        K, rhs = rng.normal(size=(n, n)), rng.normal(size=(n, 7))
+        before = K.copy(), rhs.copy()
+        for b in (rhs, rhs[:, 0]):
+            x = dense.solve(K, b)
+            assert x is not None and x.shape == b.shape
+            np.testing.assert_allclose(K @ x, b, atol=1e-9 * np.abs(b).max() * n)
+            np.testing.assert_allclose(x, np.linalg.solve(K, b), rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(K, before[0])
+        np.testing.assert_array_equal(rhs, before[1])
+    singular = np.array([[1.0, 2.0], [2.0, 4.0]])
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.solve(singular, np.ones(2))
+    assert dense.solve(singular, np.ones(2)) is None
+    assert dense.solve(np.zeros((3, 3)), np.ones((3, 2))) is None
+    assert dense.solve(np.eye(3), np.arange(3.0)) is not None
 
 
 # --- the rank rule ---------------------------------------------------------------------

@@ -333,7 +333,8 @@ def _normal_bounds(
 ) -> np.ndarray:
     """Per-contact ``[f_min, f_max]`` (k, 2) [N] from the user's options."""
     k = len(grasp)
-    bounds = np.tile([0.0, np.inf], (k, 1))
+    bounds = np.zeros((k, 2))
+    bounds[:, 1] = np.inf
     if normal_bounds is not None:
         given = as_float_array("normal_bounds", normal_bounds)
         if given.shape == (2,):
@@ -353,6 +354,17 @@ def _normal_bounds(
     if np.any(bounds[:, 1] < bounds[:, 0]):
         raise InvalidValueError("normal_bounds", bounds, "f_max >= f_min for every contact")
     return bounds
+
+
+def _weights(weights: npt.ArrayLike, m: int) -> np.ndarray:
+    """The diagonal weights (m,) scaled to a largest of 1 (the same optimum: only their
+    ratios matter)."""
+    W = as_array("weights", weights, (m,))
+    if np.any(W <= 0.0) or W.max() / MAX_WEIGHT_RATIO > W.min():
+        raise InvalidValueError(
+            "weights", W, f"positive diagonal weights (m,), max/min <= {MAX_WEIGHT_RATIO:g}"
+        )
+    return W / W.max()
 
 
 def _wrench(w_ext: npt.ArrayLike) -> np.ndarray:
@@ -421,7 +433,7 @@ class ContactForceSolver:
         # Equilibrium rows as [f; tau / L] (L: the largest contact distance) in the QP:
         # the same constraint, solved equally well in any unit of length.
         length = max(float(np.abs(self._G[3:]).max()), 1e-300)
-        self._rows = np.r_[np.ones(3), np.full(3, 1.0 / length)]
+        self._rows = np.array([1.0, 1.0, 1.0, 1.0 / length, 1.0 / length, 1.0 / length])
         self._b_of_w = -self._rows  # b = _b_of_w * w_ext
         self._H = grasp.face_matrix(edges, self.approximation)
         self.normal_bounds = _normal_bounds(grasp, normal_bounds, max_normal_force)
@@ -436,13 +448,7 @@ class ContactForceSolver:
         x_lower[normal], x_upper[normal] = self.normal_bounds[:, 0], self.normal_bounds[:, 1]
 
         if self.objective is Objective.MIN_NORM:
-            W = np.ones(m) if weights is None else as_array("weights", weights, (m,))
-            if np.any(W <= 0.0) or W.max() / MAX_WEIGHT_RATIO > W.min():
-                raise InvalidValueError(
-                    "weights", W, f"positive diagonal weights (m,), max/min <= {MAX_WEIGHT_RATIO:g}"
-                )
-            W = W / W.max()  # the same optimum: only the ratios of the weights matter
-            P, c = np.diag(W), np.zeros(m)
+            P, c = np.eye(m) if weights is None else np.diag(_weights(weights, m)), np.zeros(m)
             A, G_in = self._rows[:, None] * self._G, self._H
         else:
             if weights is not None:
@@ -505,13 +511,14 @@ class ContactForceSolver:
         """The min-norm problem as a family in ``b = -w_ext``: faces ``H f <= 0``, then the
         normal bounds that the cones do not imply (``f_z >= f_min > 0``, ``f_z <= f_max``).
         A grasp map of rank < 6 makes every KKT matrix singular: no sets are kept."""
-        m = self.grasp.dim
         lower, upper = self._x_bounds
         raised = np.flatnonzero(lower > 0.0)  # f_z >= 0 itself is implied by every cone
         capped = np.flatnonzero(np.isfinite(upper))
-        eye = np.eye(m)
-        C = np.vstack([self._H, -eye[raised], eye[capped]])
-        d = np.concatenate([np.zeros(self._H.shape[0]), -lower[raised], upper[capped]])
+        C, d = self._H, np.zeros(self._H.shape[0])
+        if raised.size or capped.size:
+            eye = np.eye(self.grasp.dim)
+            C = np.vstack([C, -eye[raised], eye[capped]])
+            d = np.concatenate([d, -lower[raised], upper[capped]])
         blocks, row = [], 0
         cones = self.grasp.cones(self.edges, self.approximation)
         for entries, cone in zip(self.grasp.slices, cones):

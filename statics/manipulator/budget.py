@@ -50,6 +50,7 @@ is ``CapacityStatus.SOLVER_FAILED``, not "no load can be held".
 from __future__ import annotations
 
 import enum
+import functools
 import time
 import types
 import weakref
@@ -84,6 +85,7 @@ from statics.solvers.vertex import LpBatch, Optimum, VertexCache
 from statics.types import HeldObject, Robot
 from statics.validation import (
     PoseField,
+    ValidPose,
     as_array,
     as_real,
     check_joint_limits,
@@ -222,6 +224,8 @@ class TorqueBudget:
     ``limits`` and ``limits_source``, ``capacity_direction``).
     ``same_as_min_norm`` says whether the objective's forces equal the
     min-norm forces (to :data:`SAME_FORCES_TOLERANCE`); True for ``min_norm``.
+    ``contact_poses`` (k, 4, 4) are the world poses ``wMc`` of the contact frames
+    at q, homogeneous; ``contacts`` gives each contact's values (built on first read).
     """
 
     status: BudgetStatus
@@ -233,7 +237,7 @@ class TorqueBudget:
     tau: np.ndarray
     limits: np.ndarray
     limits_source: tuple[str, ...]
-    contacts: tuple[BudgetContact, ...]
+    contact_poses: np.ndarray
     forces: ContactForces
     w_ext: np.ndarray
     held: HeldObject
@@ -251,7 +255,8 @@ class TorqueBudget:
     timings: Mapping[str, float]
 
     def __post_init__(self) -> None:
-        for name in ("q", "tau_gravity", "tau_grasp", "tau", "limits", "w_ext", "task_wrench"):
+        arrays = ("q", "tau_gravity", "tau_grasp", "tau", "limits", "w_ext", "task_wrench")
+        for name in (*arrays, "contact_poses"):
             object.__setattr__(self, name, read_only(getattr(self, name)))
         if self.capacity_direction is not None:
             object.__setattr__(self, "capacity_direction", read_only(self.capacity_direction))
@@ -259,6 +264,27 @@ class TorqueBudget:
 
     def __bool__(self) -> bool:
         return self.status is BudgetStatus.OK
+
+    @functools.cached_property
+    def contacts(self) -> tuple[BudgetContact, ...]:
+        """Each contact's force, friction use and normal-force slack against the TRUE
+        ``mu`` and ``gamma`` (:class:`BudgetContact`)."""
+        model = self.contact_model
+        f = self.forces.forces.reshape(len(self.held.contacts), model.dim)
+        use = friction_utilisation(f, model, self.mu, self.gamma)
+        slack = cone_margin(f, model, self.mu, self.gamma)
+        return tuple(
+            BudgetContact(
+                name=c.name,
+                frame=c.frame,
+                wMc=ValidPose(wMc[:3, :3], wMc[:3, 3]),
+                force=f_i,
+                friction_utilisation=float(u),
+                cone_margin=float(s),
+                normal_force=float(f_i[model.normal_index]),
+            )
+            for c, wMc, f_i, u, s in zip(self.held.contacts, self.contact_poses, f, use, slack)
+        )
 
     @property
     def torque_aware(self) -> bool:
@@ -1045,27 +1071,6 @@ def _statuses(
     ]
 
 
-def _budget_contacts(
-    inputs: _Inputs, kin: _Kinematics, forces: ContactForces
-) -> tuple[BudgetContact, ...]:
-    """Each contact's force, friction use and normal-force slack against the TRUE mu, gamma."""
-    f = forces.forces.reshape(len(inputs.held.contacts), inputs.model.dim)
-    use = friction_utilisation(f, inputs.model, inputs.mu, inputs.gamma)
-    slack = cone_margin(f, inputs.model, inputs.mu, inputs.gamma)
-    return tuple(
-        BudgetContact(
-            name=c.name,
-            frame=c.frame,
-            wMc=valid_pose(wMc),
-            force=f_i,
-            friction_utilisation=float(u),
-            cone_margin=float(s),
-            normal_force=float(f_i[inputs.model.normal_index]),
-        )
-        for c, wMc, f_i, u, s in zip(inputs.held.contacts, kin.wMcs, f, use, slack)
-    )
-
-
 class _Clock:
     """Wall time of consecutive steps [s]."""
 
@@ -1185,7 +1190,7 @@ def torque_budget(
         tau=tau,
         limits=inputs.limits,
         limits_source=inputs.sources,
-        contacts=_budget_contacts(inputs, kin, forces.chosen),
+        contact_poses=np.array([wMc.homogeneous for wMc in kin.wMcs]),
         forces=forces.chosen,
         w_ext=loads.w_ext,
         held=inputs.held,

@@ -44,10 +44,11 @@ class Grasp:
             if not isinstance(c, Contact):
                 raise InvalidValueError(f"contacts[{i}]", c, "a statics.Contact")
         self._contacts = contacts
-        offsets = np.cumsum([0] + [c.dim for c in contacts])
-        self._slices = tuple(slice(int(a), int(b)) for a, b in itertools.pairwise(offsets))
+        offsets = list(itertools.accumulate((c.dim for c in contacts), initial=0))
+        self._slices = tuple(slice(a, b) for a, b in itertools.pairwise(offsets))
         self._G = _read_only(np.hstack([c.grasp_block for c in contacts]))
-        self._blocks: dict[tuple[int, ConeApproximation], tuple[np.ndarray, ...]] = {}
+        self._blocks: dict[tuple[int, ConeApproximation], tuple[np.ndarray, np.ndarray]] = {}
+        self._primitive: dict[tuple[int, ConeApproximation], np.ndarray] = {}
         self._cones: dict[tuple[int, ConeApproximation], tuple[PolyhedralCone, ...]] = {}
 
     @classmethod
@@ -110,9 +111,12 @@ class Grasp:
         """The polyhedral cone of each contact (built once per (edges, approximation))."""
         key = (edges, ConeApproximation.parse(approximation))
         if key not in self._cones:
-            self._cones[key] = tuple(
-                polyhedral_cone(c.model, c.mu, c.gamma, *key) for c in self._contacts
-            )
+            by_friction: dict[tuple[ContactModel, float, float], PolyhedralCone] = {}
+            for c in self._contacts:  # contacts of the same friction share one cone
+                friction = (c.model, c.mu, c.gamma)
+                if friction not in by_friction:
+                    by_friction[friction] = polyhedral_cone(*friction, *key)
+            self._cones[key] = tuple(by_friction[(c.model, c.mu, c.gamma)] for c in self._contacts)
         return self._cones[key]
 
     def span_matrix(
@@ -137,18 +141,20 @@ class Grasp:
         approximation: ConeApproximation | str = ConeApproximation.INNER,
     ) -> np.ndarray:
         """Object wrenches of the cone edges, ``G F`` (6 x g), unit normal force each."""
-        return self._polyhedral_blocks(edges, approximation)[2]
+        key = (edges, ConeApproximation.parse(approximation))
+        if key not in self._primitive:
+            self._primitive[key] = _read_only(self._G @ self._polyhedral_blocks(*key)[0])
+        return self._primitive[key]
 
     def _polyhedral_blocks(
         self, edges: int, approximation: ConeApproximation | str
-    ) -> tuple[np.ndarray, ...]:
-        """Span, faces and primitive wrenches, built once per (edges, approximation)."""
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Span and faces, built once per (edges, approximation)."""
         key = (edges, ConeApproximation.parse(approximation))
         if key not in self._blocks:
             cones = self.cones(*key)
             span = _read_only(_block_diag([c.span for c in cones]))
-            faces = _read_only(_block_diag([c.faces for c in cones]))
-            self._blocks[key] = (span, faces, _read_only(self._G @ span))
+            self._blocks[key] = (span, _read_only(_block_diag([c.faces for c in cones])))
         return self._blocks[key]
 
     def rank(self) -> int:
@@ -191,9 +197,9 @@ def box_grasp(r: float = 1.0, mu: float = 0.5, gamma: float = 0.1) -> Grasp:
 
 
 def _block_diag(blocks: Sequence[np.ndarray]) -> np.ndarray:
-    rows = np.cumsum([0] + [b.shape[0] for b in blocks])
-    cols = np.cumsum([0] + [b.shape[1] for b in blocks])
-    out = np.zeros((rows[-1], cols[-1]))
-    for b, r, c in zip(blocks, rows, cols):
+    out = np.zeros((sum(b.shape[0] for b in blocks), sum(b.shape[1] for b in blocks)))
+    r = c = 0
+    for b in blocks:
         out[r : r + b.shape[0], c : c + b.shape[1]] = b
+        r, c = r + b.shape[0], c + b.shape[1]
     return out

@@ -45,6 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from statics.solvers import dense
+
 
 @dataclass(frozen=True)
 class Block:
@@ -254,12 +256,8 @@ class ActiveSetCache:
         rhs = np.zeros((n + k, p + 1))
         rhs[n : n + p, :p] = np.eye(p)
         rhs[n + p : n + p + r, p] = self._d[entry.rows]
-        try:
-            solved = np.linalg.solve(K, rhs)
-        except np.linalg.LinAlgError:  # dependent active rows: no unique multipliers
-            entry.usable = False
-            return
-        if not np.isfinite(solved).all():
+        solved = dense.solve(K, rhs)
+        if solved is None or not np.isfinite(solved).all():  # dependent active rows
             entry.usable = False
             return
         # Equilibrium and stationarity: the computed residual of the solve, plus the

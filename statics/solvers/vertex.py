@@ -36,7 +36,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
+import scipy.linalg.lapack
+
+from statics.solvers import dense
 
 #: Relative tolerance of every optimality condition (scaled per row by
 #: ``1 + |d_i| + |C_i| |x|``, and for the duals by ``1 + |c|``).
@@ -88,17 +90,19 @@ class _Set:
 def _solve(M: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``M_i^-1 rhs_i`` for each i, and which M_i were nonsingular (the others give 0)."""
     ok = np.ones(len(M), dtype=bool)
+    if len(M) == 1:  # numpy's stacked solve costs more for one matrix
+        x = dense.solve(M[0], rhs[0])
+        ok[0] = x is not None
+        return (np.zeros(rhs.shape) if x is None else x[None]), ok
     try:
-        if len(M) == 1:  # numpy's stacked solve costs more for one matrix
-            return np.linalg.solve(M[0], rhs[0])[None], ok
         return np.linalg.solve(M, rhs[..., None])[..., 0], ok
     except np.linalg.LinAlgError:
         out = np.zeros(rhs.shape)
         for i in range(len(M)):
-            try:
-                out[i] = np.linalg.solve(M[i], rhs[i])
-            except np.linalg.LinAlgError:
-                ok[i] = False
+            x = dense.solve(M[i], rhs[i])
+            ok[i] = x is not None
+            if x is not None:
+                out[i] = x
         return out, ok
 
 
@@ -158,17 +162,16 @@ def _basis(A: np.ndarray, C_R: np.ndarray, weights: np.ndarray) -> np.ndarray | 
     p, n = A.shape
     outside = C_R  # the rows' parts orthogonal to the rows of A:
     if p:  # C_R (I - A^T (A A^T)^-1 A), A of full row rank (else no vertex)
-        try:
-            outside = C_R - (C_R @ A.T) @ np.linalg.solve(A @ A.T, A)
-        except np.linalg.LinAlgError:
+        projection = dense.solve(A @ A.T, A)
+        if projection is None:
             return None
-    R, pivots = scipy.linalg.qr(
-        (weights[:, None] * outside).T, mode="r", pivoting=True, check_finite=False
-    )
+        outside = C_R - (C_R @ A.T) @ projection
+    # LAPACK's pivoted QR itself (scipy.linalg.qr adds a workspace query and checks).
+    R, pivots, _, _, info = scipy.linalg.lapack.dgeqp3((weights[:, None] * outside).T)
     diagonal = np.abs(np.diag(R))
-    if len(diagonal) < n - p or diagonal[n - p - 1] <= 1e-9 * max(diagonal[0], 1e-300):
+    if info != 0 or len(diagonal) < n - p or diagonal[n - p - 1] <= 1e-9 * max(diagonal[0], 1e-300):
         return None
-    return pivots[: n - p]
+    return pivots[: n - p] - 1  # LAPACK's pivots count from 1
 
 
 class VertexCache:
