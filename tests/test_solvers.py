@@ -218,6 +218,11 @@ def test_rank_rule_is_relative(rng):
     assert rank_from_singular_values(np.full(6, 1e-17), scale=1.0) == 0
     assert numerical_rank(np.zeros((6, 6))) == 0
     assert numerical_rank(np.zeros((6, 0))) == 0
+    # Numpy's error where LAPACK fails, not a rank read from its zeroed output.
+    broken = np.ones((6, 9))
+    broken[2, 3] = np.nan
+    with pytest.raises(np.linalg.LinAlgError):
+        numerical_rank(broken)
 
 
 def test_grasp_closure_and_quality_share_the_rank_rule():

@@ -16,6 +16,7 @@ same in any unit of length too.
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg.lapack
 
 #: Relative singular-value threshold for ranks and null spaces.
 RANK_TOLERANCE = 1e-10
@@ -35,7 +36,18 @@ def rank_from_singular_values(s: np.ndarray, scale: float | None = None) -> int:
 
 
 def numerical_rank(matrix: np.ndarray, scale: float | None = None) -> int:
-    """Rank of ``matrix`` by :func:`rank_from_singular_values`; 0 for an empty matrix."""
+    """Rank of ``matrix`` (2-D) by :func:`rank_from_singular_values`; 0 for an empty matrix.
+
+    The singular values come from LAPACK's ``dgesdd`` called directly (numpy's ``svd``
+    makes the same call with more work around it).
+
+    Raises:
+        numpy.linalg.LinAlgError: ``dgesdd`` fails (a matrix that is not finite), as
+            numpy's ``svd`` does.
+    """
     if matrix.size == 0:
         return 0
-    return rank_from_singular_values(np.linalg.svd(matrix, compute_uv=False), scale)
+    _, s, _, info = scipy.linalg.lapack.dgesdd(matrix, compute_uv=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"SVD did not converge (LAPACK dgesdd info = {info})")
+    return rank_from_singular_values(s, scale)
