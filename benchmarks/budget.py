@@ -20,11 +20,18 @@ the Python layer (validation, placement, the certificates' checks, result
 objects) adds. ``held given``
 times the budget with the object placement (``robot.place_object(q)``,
 robots package) computed beforehand.
+
+Three parts of that Python layer are timed on their own, each checked against
+what the budget made: its input checks (the object given), the object
+placement, and building the result object from a budget's fields. At 2x the
+floor, the whole layer would have one floor's time.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import inspect
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -38,7 +45,8 @@ import scipy.linalg.lapack
 import robots
 from benchmarks.report import Report, Target, doc_body, format_time, measured_dict, spread, table
 from benchmarks.timing import FULL, QUICK, Method, time_methods
-from statics import torque_budget
+from statics import HeldObject, TorqueBudget, torque_budget
+from statics.manipulator import budget as budget_module
 
 ROBOTS = ("ur5_allegro", "panda")
 #: The robot the issue's target is on.
@@ -185,6 +193,38 @@ def record_budget(robot: robots.Assembly, q: np.ndarray) -> Recorded:
     return Recorded(b.tau.copy(), pin_calls, piqp_calls, lapack_calls, solutions)
 
 
+def python_parts(
+    robot: robots.Assembly, qs: Sequence[np.ndarray], held: Sequence[HeldObject]
+) -> list[Method]:
+    """Three parts of the budget's Python layer, each checked against what the budget
+    itself made: its input checks (the object given), the object placement, and the
+    result object built from a budget's fields."""
+    options = {
+        name: p.default
+        for name, p in inspect.signature(torque_budget).parameters.items()
+        if p.default is not inspect.Parameter.empty and name != "held"
+    }
+    made = [torque_budget(robot, q, h) for q, h in zip(qs, held)]
+    fields = [{f.name: getattr(b, f.name) for f in dataclasses.fields(b)} for b in made]
+
+    def placed_error(placed: HeldObject, i: int) -> float:
+        return float(np.max(np.abs(placed.wMo.homogeneous - held[i].wMo.homogeneous)))
+
+    return [
+        Method(
+            "its input checks (held given)",
+            lambda i: budget_module._inputs(robot, qs[i], held[i], **options),
+            lambda inputs, i: float(np.max(np.abs(inputs.q - qs[i]))),
+        ),
+        Method("its object placement", lambda i: robot.place_object(qs[i]), placed_error),
+        Method(
+            "its result object (TorqueBudget(...))",
+            lambda i: TorqueBudget(**fields[i]),
+            lambda b, i: float(np.max(np.abs(b.tau - made[i].tau))),
+        ),
+    ]
+
+
 def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
     """Time one robot's budgets and their floor; markdown, data and the floor target."""
     robot = robots.load(name)
@@ -224,8 +264,11 @@ def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
             lambda _, i: replay_error(records[i].lapack, []),
         ),
     ]
+    methods += python_parts(robot, qs, held)
     measured = time_methods(methods, range(len(qs)), TOLERANCE, QUICK if quick else FULL)
-    total, held_total, pin_floor, piqp_floor, lapack_floor = (m.timing.median for m in measured)
+    total, held_total, pin_floor, piqp_floor, lapack_floor, *parts = (
+        m.timing.median for m in measured
+    )
     floor = pin_floor + piqp_floor + lapack_floor
     split = {k: float(np.median([s[k] for s in splits])) for k in STEPS}
 
@@ -240,6 +283,9 @@ def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
         f"Calls per budget: {calls}.\n\n"
         + table(["", "median (min to max)", "of total"], rows)
         + f"\n`total / floor` = {total / floor:.2f}x; held given: {held_total / floor:.2f}x.\n"
+        f"\nAt 2x the floor, the Python layer would have {format_time(floor)} in all; its "
+        f"input checks, the object placement and the result object alone take "
+        f"{format_time(sum(parts))}.\n"
     )
     data = {
         "robot": name,
@@ -250,6 +296,7 @@ def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
         "floor": floor,
         "total_over_floor": total / floor,
         "held_given_over_floor": held_total / floor,
+        "checks_placement_result": sum(parts),
     }
     target = Target.at_most(
         f"{name} budget: total / (its Pinocchio + PIQP + LAPACK calls)",

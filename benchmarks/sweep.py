@@ -48,7 +48,7 @@ import statics
 from benchmarks.report import Report, Target, table
 from statics import distributed
 from statics.manipulator import budget
-from statics.solvers import PiqpProblem
+from statics.solvers import PiqpProblem, vertex
 from statics.solvers.piqp_ import piqp_matrix, piqp_solver
 
 ROBOT = "ur5_allegro"
@@ -105,6 +105,46 @@ def recorded_calls(assembly: Any, Q: np.ndarray) -> list[tuple[str, tuple, dict]
         for name, (owner, attribute) in LAPACK_SOLVES.items():
             setattr(owner, attribute, LAPACK_FUNCTIONS[name])
     return calls
+
+
+def certificate_checks(assembly: Any, Q: np.ndarray) -> tuple[float, float]:
+    """One sweep's time in its vertex certificates (``statics.solvers.vertex._certify``)
+    and, of that, in their LAPACK solves [s]: the rest is their numpy checks."""
+    spent = {"certify": 0.0, "lapack": 0.0}
+    inside = [False]
+    certify = vertex._certify
+
+    def timed_certify(
+        lps: vertex.LpBatch, s: Any, index: np.ndarray, scale: tuple[np.ndarray, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        start, inside[0] = time.perf_counter(), True
+        try:
+            return certify(lps, s, index, scale)
+        finally:
+            inside[0] = False
+            spent["certify"] += time.perf_counter() - start
+
+    def timed_lapack(fn: Any) -> Any:
+        def call(*args: Any, **kwargs: Any) -> Any:
+            start = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                if inside[0]:
+                    spent["lapack"] += time.perf_counter() - start
+
+        return call
+
+    try:
+        vertex._certify = timed_certify
+        for name, (owner, attribute) in LAPACK_SOLVES.items():
+            setattr(owner, attribute, timed_lapack(LAPACK_FUNCTIONS[name]))
+        statics.sweep(assembly, Q, chunk_size=len(Q))
+    finally:
+        vertex._certify = certify
+        for name, (owner, attribute) in LAPACK_SOLVES.items():
+            setattr(owner, attribute, LAPACK_FUNCTIONS[name])
+    return spent["certify"], spent["lapack"]
 
 
 def bare_replay(assembly: Any, Q: np.ndarray, calls: list[tuple[str, tuple, dict]]) -> None:
@@ -292,6 +332,9 @@ def run(quick: bool) -> Report:
     setups = sum(name == "setup" for name, _, _ in calls)
     floor = rate(lambda: bare_replay(assembly, Q, calls), n, 1 if quick else 3)
     piqp_floor = rate(piqp_every_problem(assembly, Q), n, 1 if quick else 3)
+    certify_s, certify_lapack_s = certificate_checks(assembly, Q)
+    checks_us = (certify_s - certify_lapack_s) / n * 1e6
+    slack_us = 0.5 / floor * 1e6  # 1.5x the floor: half a floor's time per configuration
     lp_setup, lp_update = lp_update_against_setup(assembly, Q[: min(n, 500)])
     cluster = cluster_speedup(
         assembly, configurations(assembly, 1000 if quick else 100_000), 250 if quick else 2000
@@ -318,6 +361,9 @@ def run(quick: bool) -> Report:
         + table(["method", "configurations/s", "vs loop"], rows)
         + f"\n\nPIQP problems set up by the serial sweep: {setups} for {n} configurations "
         "(the other capacity LPs and min-norm forces are certified by kept active sets).\n\n"
+        f"The vertex certificates' numpy checks (their LAPACK solves excluded) take "
+        f"{checks_us:.1f} us per configuration; within 1.5x of the bare calls, all of the "
+        f"sweep's Python would have {slack_us:.1f} us per configuration.\n\n"
         f"Capacity LP (dense PIQP): new setup + solve {lp_setup * 1e6:.0f} us, "
         f"update of its matrices + solve {lp_update * 1e6:.0f} us.\n\n"
         f"Scheduling overhead per chunk (empty task round trip): "
@@ -331,6 +377,8 @@ def run(quick: bool) -> Report:
         "floor": floor,
         "piqp_setups": setups,
         "piqp_every_problem": piqp_floor,
+        "certificate_checks_us": checks_us,
+        "python_slack_us": slack_us,
         "lp_setup_s": lp_setup,
         "lp_update_s": lp_update,
         "cluster": cluster,
