@@ -18,8 +18,9 @@ arm poses drawn around the grasp (hand at its grasp), measured in one run:
 - a dense PIQP capacity LP re-solved after ``update`` of its matrices against a
   new setup (why the LPs are set up per q);
 - a ``LocalCluster`` of 2 single-thread workers against serial on the same
-  configurations (the serial run first, before the cluster and its client
-  threads start), and the round trip of an empty chunk task (scheduling overhead);
+  configurations (the serial runs first, before the cluster and its client
+  threads start; each the best of 3 runs), and the round trip of an empty chunk
+  task (scheduling overhead);
 - peak memory of a sweep of many configurations in a fresh process: its
   ``VmHWM`` (``/proc/self/status``), the high-water mark of its own address
   space (``ru_maxrss`` would also count the benchmark process it was forked
@@ -268,8 +269,10 @@ def _noop(_: Any, i: int) -> int:
     return i
 
 
-def cluster_speedup(assembly: Any, Q: np.ndarray, chunk: int) -> dict[str, float]:
-    serial = rate(lambda: statics.sweep(assembly, Q, chunk_size=chunk), len(Q), 1)
+def cluster_speedup(assembly: Any, Q: np.ndarray, chunk: int, repeats: int) -> dict[str, float]:
+    """Serial and cluster rates, each the best of ``repeats`` runs, and the round trip of
+    an empty task."""
+    serial = rate(lambda: statics.sweep(assembly, Q, chunk_size=chunk), len(Q), repeats)
     client = distributed.local_client(2)
     try:
         recipe = functools.partial(robots.load, ROBOT)
@@ -278,7 +281,7 @@ def cluster_speedup(assembly: Any, Q: np.ndarray, chunk: int) -> dict[str, float
         parallel = rate(
             lambda: statics.sweep(assembly, Q, chunk_size=chunk, client=client, recipe=recipe),
             len(Q),
-            1,
+            repeats,
         )
         tasks = 200
         start = time.perf_counter()
@@ -337,7 +340,10 @@ def run(quick: bool) -> Report:
     slack_us = 0.5 / floor * 1e6  # 1.5x the floor: half a floor's time per configuration
     lp_setup, lp_update = lp_update_against_setup(assembly, Q[: min(n, 500)])
     cluster = cluster_speedup(
-        assembly, configurations(assembly, 1000 if quick else 100_000), 250 if quick else 2000
+        assembly,
+        configurations(assembly, 1000 if quick else 100_000),
+        250 if quick else 2000,
+        1 if quick else 3,
     )
     n_memory = 2_000 if quick else 1_000_000
     with tempfile.TemporaryDirectory() as folder:
