@@ -92,7 +92,6 @@ from statics.validation import (
     check_robot,
     frozen_dataclass,
     read_only,
-    valid_pose,
 )
 
 #: Utilisation above which a joint counts as binding at the capacity.
@@ -603,13 +602,12 @@ def _kinematics(
 
 def _grasp(inputs: _Inputs, wMo: pin.SE3, wMcs: Sequence[pin.SE3]) -> Grasp:
     """The contacts in the object frame, ``oMc = wMo^-1 wMc``, with the design friction
-    ``mu / S`` and ``gamma / S``."""
-    mu, gamma = inputs.mu / inputs.safety_factor, inputs.gamma / inputs.safety_factor
+    ``mu / S`` and ``gamma / S`` (checked once for all of them)."""
+    S = inputs.safety_factor
+    mu, gamma = check_friction(inputs.model, inputs.mu / S, inputs.gamma / S)
     return Grasp(
         [
-            Contact(
-                valid_pose(wMo.actInv(wMc)), model=inputs.model, mu=mu, gamma=gamma, name=c.name
-            )
+            Contact.checked(wMo.actInv(wMc), inputs.model, mu, gamma, c.name)
             for wMc, c in zip(wMcs, inputs.held.contacts)
         ]
     )

@@ -39,6 +39,7 @@ from statics.validation import (
     as_real,
     as_se3,
     frozen_dataclass,
+    trusted,
 )
 
 #: Smallest accepted length of a user normal vector.
@@ -148,6 +149,13 @@ def unit_tangent_frames(z: np.ndarray) -> np.ndarray:
     return np.stack([x, y, z], axis=-1)
 
 
+def _grasp_block(oMc: pin.SE3, model: ContactModel) -> np.ndarray:
+    """``G_i = Ad*(oMc) B`` (6 x d), read-only."""
+    G = oMc.toDualActionMatrix() @ model.basis
+    G.flags.writeable = False
+    return G
+
+
 @frozen_dataclass()
 class Contact:
     """One contact on the object.
@@ -173,13 +181,21 @@ class Contact:
             raise InvalidValueError("name", self.name, "a string or None")
         model = ContactModel.parse(self.model)
         mu, gamma = check_friction(model, self.mu, self.gamma)
-        oMc = self.oMc
         object.__setattr__(self, "model", model)
         object.__setattr__(self, "mu", mu)
         object.__setattr__(self, "gamma", gamma)
-        G = oMc.toDualActionMatrix() @ model.basis
-        G.flags.writeable = False
-        object.__setattr__(self, "_G", G)
+        object.__setattr__(self, "_G", _grasp_block(self.oMc, model))
+
+    @classmethod
+    def checked(
+        cls, oMc: pin.SE3, model: ContactModel, mu: float, gamma: float, name: str | None
+    ) -> Contact:
+        """The contact of a pose computed from validated ones and of coefficients that
+        :func:`check_friction` has returned for ``model``, without checking them again."""
+        R, p = np.array(oMc.rotation), np.array(oMc.translation)
+        R.flags.writeable = p.flags.writeable = False
+        fields = {"oMc": (R, p), "model": model, "mu": mu, "gamma": gamma, "name": name}
+        return trusted(cls, fields | {"_G": _grasp_block(oMc, model)})
 
     @classmethod
     def from_point_normal(
