@@ -167,3 +167,43 @@ def test_polished_answers_do_not_depend_on_the_wrenches_before_them(rng):
         np.testing.assert_allclose(batch.forces[i], alone.forces[0], atol=1e-12 * scale)
         largest_gap = max(largest_gap, np.abs(plain.forces - alone.forces[0]).max() / scale)
     assert 1e-12 < largest_gap < 1e-6
+
+
+def test_a_polished_single_solve_is_the_batch_s_exact_optimum(rng):
+    """``solve(w, polish=True)`` gives the polished batch's exact optimum (to rounding),
+    Clarabel's to its accuracy, with the residual and margin of those forces; where
+    nothing is polished (max-margin, a grasp of rank < 6, whose cache keeps no sets) it is
+    the plain solve."""
+    grasp = sphere_grasp(4, rng)
+    W = rng.normal(size=(40, 6)) * np.r_[np.ones(3), 0.01 * np.ones(3)]
+    batch = ContactForceSolver(grasp, edges=8).solve_many(W, polish=True)
+    polished = 0
+    for i in np.flatnonzero(batch.optimal)[:12]:
+        one = ContactForceSolver(grasp, edges=8).solve(W[i], polish=True)
+        plain = ContactForceSolver(grasp, edges=8).solve(W[i])
+        scale = max(1.0, np.abs(one.forces).max())
+        np.testing.assert_allclose(one.forces, batch.forces[i], atol=1e-12 * scale)
+        assert one.status is ForceStatus.OPTIMAL and one.iterations == plain.iterations
+        residual = grasp.grasp_map() @ one.forces + W[i]
+        np.testing.assert_allclose(one.residual_wrench, residual, rtol=0, atol=1e-14 * scale)
+        assert np.abs(residual).max() < 1e-12 * scale  # the exact optimum balances the load
+        assert one.margin == pytest.approx(-np.max(grasp.face_matrix(8) @ one.forces), abs=1e-15)
+        assert not one.forces.flags.writeable and one.forces.base is None
+        status, f_ref, _ = clarabel_solve(grasp, W[i], 8, "inner")
+        assert status == "Solved"
+        np.testing.assert_allclose(one.forces, f_ref, atol=1e-7)
+        polished += bool(np.abs(one.forces - plain.forces).max() > 1e-13 * scale)
+    assert polished > 6  # PIQP's answers moved to the exact optima
+    w = np.array([0.0, 0.0, -3.0, 0.0, 0.0, 0.0])
+    flat = Grasp.from_points_normals([[0, -1, 0], [0, 1, 0]], [[0, 1, 0], [0, -1, 0]], mu=0.5)
+    along = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
+    for make, wrench in (
+        (
+            lambda: ContactForceSolver(grasp, edges=8, objective="max_margin", max_normal_force=50),
+            w,
+        ),
+        (lambda: ContactForceSolver(flat, edges=8), along),
+    ):
+        np.testing.assert_array_equal(
+            make().solve(wrench, polish=True).forces, make().solve(wrench).forces
+        )

@@ -527,16 +527,39 @@ class ContactForceSolver:
         capacity = ACTIVE_SET_CAPACITY if numerical_rank(self._G) == 6 else 0
         return ActiveSetCache(P, self._G, C, d, blocks, SOLUTION_TOLERANCE, _UNLOADED, capacity)
 
-    def solve(self, w_ext: npt.ArrayLike, raise_on_failure: bool = False) -> ContactForces:
+    def solve(
+        self, w_ext: npt.ArrayLike, raise_on_failure: bool = False, polish: bool = False
+    ) -> ContactForces:
         """Contact forces resisting the external object wrench ``w_ext`` (6,) [N, N m].
+
+        ``polish`` (min-norm): the QP solver's optimum is replaced by the exact optimum
+        of its own active set where that set meets the KKT conditions (as in
+        :meth:`solve_many`), so that the answer is the optimum to rounding.
 
         Raises:
             NoSolutionError: the status is not ``OPTIMAL`` and ``raise_on_failure``.
         """
-        result = self._solve(_wrench(w_ext))
+        start = time.perf_counter()
+        w = _wrench(w_ext)
+        result = self._solve(w)
+        if polish:
+            result = self._polished(result, w, start)
         if raise_on_failure and not result:
             raise NoSolutionError("contact forces", result)
         return result
+
+    def _polished(self, result: ContactForces, w: np.ndarray, start: float) -> ContactForces:
+        """``result`` of the main QP's last solve, with the exact optimum of its active set
+        where that certifies it (min-norm; otherwise ``result`` itself)."""
+        cache = self._active_sets
+        if cache is None or result.status is not ForceStatus.OPTIMAL:
+            return result
+        f = cache.polish(result.forces, self._problem.duals()[1], -w)
+        if f is None:
+            return result
+        f.setflags(write=False)
+        GH_f = self._GH.dot(f)
+        return self._result(result.status, f, GH_f, w, _margin(GH_f[6:]), result.iterations, start)
 
     def _solve(self, w: np.ndarray) -> ContactForces:
         """The forces for a checked wrench (the main QP's duals: ``self._problem.duals()``)."""
@@ -560,6 +583,20 @@ class ContactForceSolver:
             margin = _margin(GH_f[6:])
             if least_status is not SolverStatus.OPTIMAL:
                 status = failure_status(least_status)
+        return self._result(status, f, GH_f, w, margin, iterations, start)
+
+    def _result(
+        self,
+        status: ForceStatus,
+        f: np.ndarray,
+        GH_f: np.ndarray,
+        w: np.ndarray,
+        margin: float,
+        iterations: int,
+        start: float,
+    ) -> ContactForces:
+        """The result of forces ``f`` (read-only) for the wrench ``w``, with ``GH_f``
+        their ``[G; H] f``; ``start``: when the solve began."""
         residual = GH_f[:6] + w
         w_ext = w.copy()
         residual.setflags(False)  # fresh arrays made read-only: results keep them uncopied

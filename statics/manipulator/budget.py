@@ -824,7 +824,7 @@ def _forces(
     start = time.perf_counter()
     problems = _Problems() if problems is None else problems
     # The exact optimum of PIQP's active set where it certifies it, as in a sweep.
-    min_norm = problems.force_solver(grasp, inputs).solve_many(w_ext[None], polish=True)[0]
+    min_norm = problems.force_solver(grasp, inputs).solve(w_ext, polish=True)
     if inputs.objective is BudgetObjective.MIN_NORM or not min_norm:
         return _Forces(min_norm, min_norm)
     iterations = min_norm.iterations

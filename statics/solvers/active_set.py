@@ -157,6 +157,16 @@ class ActiveSetCache:
             key = self._add(zero, active)
         return key
 
+    def polish(self, x: np.ndarray, z: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """The exact optimum of the active set of a solver's optimum ``x`` (multipliers
+        ``z``) of the problem ``b`` (p,), where that set certifies it (it is learned); else
+        None."""
+        key = self.learn(x, z, b)
+        if key is None:
+            return None
+        ok, X = self.certify(key, b[None])
+        return X[0].copy() if ok[0] else None
+
     def _add(self, zero: np.ndarray, active: np.ndarray) -> bytes:
         """The key of the set with blocks ``zero`` at zero and rows ``active``, added if new."""
         key = np.concatenate((zero, active)).tobytes()
