@@ -48,9 +48,8 @@ from benchmarks.timing import FULL, QUICK, Method, time_methods
 from statics import HeldObject, TorqueBudget, torque_budget
 from statics.manipulator import budget as budget_module
 
+#: The robots timed; the target (total <= 2x the floor) is on each.
 ROBOTS = ("ur5_allegro", "panda")
-#: The robot the issue's target is on.
-TARGET_ROBOT = "ur5_allegro"
 #: Largest difference allowed between replayed and recorded outputs.
 TOLERANCE = 1e-12
 #: The calls recorded: (owner, attribute).
@@ -312,12 +311,11 @@ def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
 
 
 def run(quick: bool) -> Report:
-    """Both robots; the target is on :data:`TARGET_ROBOT`."""
+    """Every robot of :data:`ROBOTS`, a target on each."""
     texts, data, targets = [doc_body(__doc__)], {}, []
     for name in ROBOTS:
         text, robot_data, target = run_robot(name, quick)
         texts.append(text)
         data[name] = robot_data
-        if name == TARGET_ROBOT:
-            targets.append(target)
+        targets.append(target)
     return Report("budget", "4. Torque budget", "\n".join(texts), data, targets)
