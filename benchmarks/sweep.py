@@ -337,6 +337,7 @@ def run(quick: bool) -> Report:
     piqp_floor = rate(piqp_every_problem(assembly, Q), n, 1 if quick else 3)
     certify_s, certify_lapack_s = certificate_checks(assembly, Q)
     checks_us = (certify_s - certify_lapack_s) / n * 1e6
+    checks_lapack_us = certify_lapack_s / n * 1e6
     slack_us = 0.5 / floor * 1e6  # 1.5x the floor: half a floor's time per configuration
     lp_setup, lp_update = lp_update_against_setup(assembly, Q[: min(n, 500)])
     cluster = cluster_speedup(
@@ -367,9 +368,10 @@ def run(quick: bool) -> Report:
         + table(["method", "configurations/s", "vs loop"], rows)
         + f"\n\nPIQP problems set up by the serial sweep: {setups} for {n} configurations "
         "(the other capacity LPs and min-norm forces are certified by kept active sets).\n\n"
-        f"The vertex certificates' numpy checks (their LAPACK solves excluded) take "
-        f"{checks_us:.1f} us per configuration; within 1.5x of the bare calls, all of the "
-        f"sweep's Python would have {slack_us:.1f} us per configuration.\n\n"
+        f"The vertex certificates' numpy checks take {checks_us:.1f} us per configuration, "
+        f"their LAPACK solves {checks_lapack_us:.1f} us (both grow with the kept sets tried); "
+        f"within 1.5x of the bare calls, all of the sweep's Python would have "
+        f"{slack_us:.1f} us per configuration.\n\n"
         f"Capacity LP (dense PIQP): new setup + solve {lp_setup * 1e6:.0f} us, "
         f"update of its matrices + solve {lp_update * 1e6:.0f} us.\n\n"
         f"Scheduling overhead per chunk (empty task round trip): "
@@ -384,6 +386,7 @@ def run(quick: bool) -> Report:
         "piqp_setups": setups,
         "piqp_every_problem": piqp_floor,
         "certificate_checks_us": checks_us,
+        "certificate_lapack_us": checks_lapack_us,
         "python_slack_us": slack_us,
         "lp_setup_s": lp_setup,
         "lp_update_s": lp_update,
