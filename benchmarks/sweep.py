@@ -29,6 +29,7 @@ arm poses drawn around the grasp (hand at its grasp), measured in one run:
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import os
@@ -36,7 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -79,6 +80,18 @@ LAPACK_SOLVES = {"numpy solve": (np.linalg, "solve"), "dgesv": (scipy.linalg.lap
 LAPACK_FUNCTIONS = {name: getattr(owner, a) for name, (owner, a) in LAPACK_SOLVES.items()}
 
 
+@contextlib.contextmanager
+def lapack_wrapped(wrap: Callable[[str, Any], Any]) -> Iterator[None]:
+    """While inside, each function of :data:`LAPACK_SOLVES` is ``wrap(name, function)``."""
+    try:
+        for name, (owner, attribute) in LAPACK_SOLVES.items():
+            setattr(owner, attribute, wrap(name, LAPACK_FUNCTIONS[name]))
+        yield
+    finally:
+        for name, (owner, attribute) in LAPACK_SOLVES.items():
+            setattr(owner, attribute, LAPACK_FUNCTIONS[name])
+
+
 def recorded_calls(assembly: Any, Q: np.ndarray) -> list[tuple[str, tuple, dict]]:
     """The solver calls of one sweep, in order: (name, args, kwargs), PIQP's ("setup",
     "update", "solve") and the LAPACK solves' (the names of :data:`LAPACK_SOLVES`)."""
@@ -97,14 +110,11 @@ def recorded_calls(assembly: Any, Q: np.ndarray) -> list[tuple[str, tuple, dict]
     try:
         for name, fn in originals.items():
             setattr(piqp.DenseSolver, name, recorder(name, fn, True))
-        for name, (owner, attribute) in LAPACK_SOLVES.items():
-            setattr(owner, attribute, recorder(name, getattr(owner, attribute), False))
-        statics.sweep(assembly, Q, chunk_size=len(Q))
+        with lapack_wrapped(lambda name, fn: recorder(name, fn, False)):
+            statics.sweep(assembly, Q, chunk_size=len(Q))
     finally:
         for name, fn in originals.items():
             setattr(piqp.DenseSolver, name, fn)
-        for name, (owner, attribute) in LAPACK_SOLVES.items():
-            setattr(owner, attribute, LAPACK_FUNCTIONS[name])
     return calls
 
 
@@ -125,7 +135,7 @@ def certificate_checks(assembly: Any, Q: np.ndarray) -> tuple[float, float]:
             inside[0] = False
             spent["certify"] += time.perf_counter() - start
 
-    def timed_lapack(fn: Any) -> Any:
+    def timed_lapack(_: str, fn: Any) -> Any:
         def call(*args: Any, **kwargs: Any) -> Any:
             start = time.perf_counter()
             try:
@@ -138,13 +148,10 @@ def certificate_checks(assembly: Any, Q: np.ndarray) -> tuple[float, float]:
 
     try:
         vertex._certify = timed_certify
-        for name, (owner, attribute) in LAPACK_SOLVES.items():
-            setattr(owner, attribute, timed_lapack(LAPACK_FUNCTIONS[name]))
-        statics.sweep(assembly, Q, chunk_size=len(Q))
+        with lapack_wrapped(timed_lapack):
+            statics.sweep(assembly, Q, chunk_size=len(Q))
     finally:
         vertex._certify = certify
-        for name, (owner, attribute) in LAPACK_SOLVES.items():
-            setattr(owner, attribute, LAPACK_FUNCTIONS[name])
     return spent["certify"], spent["lapack"]
 
 
