@@ -320,10 +320,16 @@ def as_se3(name: str, pose: pin.SE3 | npt.ArrayLike) -> pin.SE3:
 
 
 def read_only(value: npt.ArrayLike) -> np.ndarray:
-    """A float copy of ``value`` that cannot be written to."""
+    """A float copy of ``value`` that cannot be written to (for arrays a caller gave)."""
     array = np.array(value, dtype=float, copy=True)
     array.flags.writeable = False
     return array
+
+
+def freeze(*arrays: np.ndarray) -> None:
+    """Make arrays the library has just created read-only, in place (no copy)."""
+    for array in arrays:
+        array.flags.writeable = False
 
 
 def trusted(cls: type[_T], fields: dict[str, Any]) -> _T:
