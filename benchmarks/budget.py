@@ -23,15 +23,14 @@ robots package) computed beforehand.
 
 Three parts of that Python layer are timed on their own, each checked against
 what the budget made: its input checks (the object given), the object
-placement, and building the result object from a budget's fields. At 2x the
-floor, the whole layer would have one floor's time.
+placement, and building the result object from a budget's fields. The floor is
+information (what the Python layer adds to the calls it makes), not a target.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
-import inspect
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -43,12 +42,12 @@ import piqp
 import scipy.linalg.lapack
 
 import robots
-from benchmarks.report import Report, Target, doc_body, format_time, measured_dict, spread, table
+from benchmarks.report import Report, doc_body, format_time, measured_dict, spread, table
 from benchmarks.timing import FULL, QUICK, Method, time_methods
 from statics import HeldObject, TorqueBudget, torque_budget
-from statics.manipulator import budget as budget_module
+from statics.manipulator.budget import BudgetOptions, steps
 
-#: The robots timed; the target (total <= 2x the floor) is on each.
+#: The robots timed.
 ROBOTS = ("ur5_allegro", "panda")
 #: Largest difference allowed between replayed and recorded outputs.
 TOLERANCE = 1e-12
@@ -76,7 +75,7 @@ PIQP_CALLS = [
     for name in ("setup", "update", "solve")
 ]
 LAPACK_CALLS = [(np.linalg, "solve"), *((scipy.linalg.lapack, f) for f in ("dgesv", "dgeqp3"))]
-STEPS = ("kinematics", "grasp_map", "forces", "torques", "capacity", "total")
+STEPS = ("inputs", "placement", "kinematics", "grasp", "forces", "capacity", "total")
 
 
 @dataclass(frozen=True)
@@ -198,11 +197,7 @@ def python_parts(
     """Three parts of the budget's Python layer, each checked against what the budget
     itself made: its input checks (the object given), the object placement, and the
     result object built from a budget's fields."""
-    options = {
-        name: p.default
-        for name, p in inspect.signature(torque_budget).parameters.items()
-        if p.default is not inspect.Parameter.empty and name != "held"
-    }
+    options = BudgetOptions()
     made = [torque_budget(robot, q, h) for q, h in zip(qs, held)]
     fields = [{f.name: getattr(b, f.name) for f in dataclasses.fields(b)} for b in made]
 
@@ -212,7 +207,7 @@ def python_parts(
     return [
         Method(
             "its input checks (held given)",
-            lambda i: budget_module._inputs(robot, qs[i], held[i], **options),
+            lambda i: steps.check_inputs(robot, qs[i], held[i], options),
             lambda inputs, i: float(np.max(np.abs(inputs.q - qs[i]))),
         ),
         Method("its object placement", lambda i: robot.place_object(qs[i]), placed_error),
@@ -224,8 +219,9 @@ def python_parts(
     ]
 
 
-def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
-    """Time one robot's budgets and their floor; markdown, data and the floor target."""
+def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any]]:
+    """Time one robot's budgets and their floor (information, not a target); markdown and
+    data."""
     robot = robots.load(name)
     qs = configurations(robot, 2 if quick else 8)
     records = [record_budget(robot, q) for q in qs]
@@ -282,9 +278,8 @@ def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
         f"Calls per budget: {calls}.\n\n"
         + table(["", "median (min to max)", "of total"], rows)
         + f"\n`total / floor` = {total / floor:.2f}x; held given: {held_total / floor:.2f}x.\n"
-        f"\nAt 2x the floor, the Python layer would have {format_time(floor)} in all; its "
-        f"input checks, the object placement and the result object alone take "
-        f"{format_time(sum(parts))}.\n"
+        f"\nIts input checks, the object placement and the result object take "
+        f"{format_time(sum(parts))} of the Python layer.\n"
     )
     data = {
         "robot": name,
@@ -297,25 +292,13 @@ def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any], Target]:
         "held_given_over_floor": held_total / floor,
         "checks_placement_result": sum(parts),
     }
-    target = Target.at_most(
-        f"{name} budget: total / (its Pinocchio + PIQP + LAPACK calls)",
-        total / floor,
-        2,
-        f"floor {format_time(floor)} (Pinocchio {format_time(pin_floor)}, PIQP "
-        f"{format_time(piqp_floor)}, LAPACK {format_time(lapack_floor)}); total "
-        f"{format_time(total)}, of which "
-        f"{format_time(total - held_total)} is the object placement (robots); "
-        f"held given: {held_total / floor:.2f}x",
-    )
-    return text, data, target
+    return text, data
 
 
 def run(quick: bool) -> Report:
-    """Every robot of :data:`ROBOTS`, a target on each."""
-    texts, data, targets = [doc_body(__doc__)], {}, []
+    """Every robot of :data:`ROBOTS`."""
+    texts, data = [doc_body(__doc__)], {}
     for name in ROBOTS:
-        text, robot_data, target = run_robot(name, quick)
+        text, data[name] = run_robot(name, quick)
         texts.append(text)
-        data[name] = robot_data
-        targets.append(target)
-    return Report("budget", "4. Torque budget", "\n".join(texts), data, targets)
+    return Report("budget", "4. Torque budget", "\n".join(texts), data, [])

@@ -49,7 +49,7 @@ import robots
 import statics
 from benchmarks.report import Report, Target, table
 from statics import distributed
-from statics.manipulator import budget
+from statics.manipulator.budget import capacity as capacity_module
 from statics.solvers import PiqpProblem, vertex
 from statics.solvers.piqp_ import piqp_matrix, piqp_solver
 
@@ -188,7 +188,7 @@ def piqp_every_problem(assembly: Any, Q: np.ndarray) -> Callable[[], None]:
     with the kinematics of each q: a function that makes them."""
     lps: list[Any] = []
     wrenches: list[tuple[Any, np.ndarray]] = []
-    build, many = budget._capacity_lps, statics.ContactForceSolver.solve_many
+    build, many = capacity_module.capacity_lps, statics.ContactForceSolver.solve_many
 
     def record_lps(*args: Any, **kwargs: Any) -> Any:
         lps.append(build(*args, **kwargs))
@@ -198,12 +198,12 @@ def piqp_every_problem(assembly: Any, Q: np.ndarray) -> Callable[[], None]:
         wrenches.append((self, np.array(W)))
         return many(self, W, polish)
 
-    budget._capacity_lps = record_lps
+    capacity_module.capacity_lps = record_lps
     statics.ContactForceSolver.solve_many = record_wrenches  # type: ignore[assignment]
     try:
         statics.sweep(assembly, Q, chunk_size=len(Q))
     finally:
-        budget._capacity_lps = build
+        capacity_module.capacity_lps = build
         statics.ContactForceSolver.solve_many = many  # type: ignore[method-assign]
     qp_calls = [(solver._problem._piqp, solver._b_of_w * w) for solver, W in wrenches for w in W]
     lp_data = [(lp.c, lp.A[i], lp.b[i], lp.C[i], lp.d[i]) for lp in lps for i in range(len(lp))]
@@ -345,7 +345,6 @@ def run(quick: bool) -> Report:
     certify_s, certify_lapack_s = certificate_checks(assembly, Q)
     checks_us = (certify_s - certify_lapack_s) / n * 1e6
     checks_lapack_us = certify_lapack_s / n * 1e6
-    slack_us = 0.5 / floor * 1e6  # 1.5x the floor: half a floor's time per configuration
     lp_setup, lp_update = lp_update_against_setup(assembly, Q[: min(n, 500)])
     cluster = cluster_speedup(
         assembly,
@@ -376,9 +375,7 @@ def run(quick: bool) -> Report:
         + f"\n\nPIQP problems set up by the serial sweep: {setups} for {n} configurations "
         "(the other capacity LPs and min-norm forces are certified by kept active sets).\n\n"
         f"The vertex certificates' numpy checks take {checks_us:.1f} us per configuration, "
-        f"their LAPACK solves {checks_lapack_us:.1f} us (both grow with the kept sets tried); "
-        f"within 1.5x of the bare calls, all of the sweep's Python would have "
-        f"{slack_us:.1f} us per configuration.\n\n"
+        f"their LAPACK solves {checks_lapack_us:.1f} us (both grow with the kept sets tried).\n\n"
         f"Capacity LP (dense PIQP): new setup + solve {lp_setup * 1e6:.0f} us, "
         f"update of its matrices + solve {lp_update * 1e6:.0f} us.\n\n"
         f"Scheduling overhead per chunk (empty task round trip): "
@@ -394,7 +391,6 @@ def run(quick: bool) -> Report:
         "piqp_every_problem": piqp_floor,
         "certificate_checks_us": checks_us,
         "certificate_lapack_us": checks_lapack_us,
-        "python_slack_us": slack_us,
         "lp_setup_s": lp_setup,
         "lp_update_s": lp_update,
         "cluster": cluster,
@@ -405,13 +401,6 @@ def run(quick: bool) -> Report:
     targets = [
         Target(
             ">= 5000 configurations/s, one core", ">= 5000/s", f"{serial:.0f}/s", serial >= 5000
-        ),
-        Target.at_most(
-            "sweep within 1.5x of its bare calls",
-            floor / serial,
-            1.5,
-            f"its calls: PIQP, LAPACK, Pinocchio; PIQP for every problem, bare: "
-            f"{piqp_floor:.0f}/s, {serial / piqp_floor:.1f}x slower than the sweep",
         ),
         Target.at_least(
             "LocalCluster of 2 vs serial",

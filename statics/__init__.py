@@ -58,6 +58,7 @@ from statics.exceptions import (
 from statics.manipulator.budget import (
     BudgetContact,
     BudgetObjective,
+    BudgetOptions,
     BudgetStatus,
     Capacity,
     CapacityStatus,
@@ -112,6 +113,7 @@ __all__ = [
     "BrowserNotFoundError",
     "BudgetContact",
     "BudgetObjective",
+    "BudgetOptions",
     "BudgetStatus",
     "Capacity",
     "CapacityStatus",

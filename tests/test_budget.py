@@ -68,13 +68,13 @@ def test_capacity_is_where_the_binding_limit_is_reached(assemblies, name):
     cap = torque_budget(asm, asm.q_grasp).capacity
     assert cap.status is CapacityStatus.BOUNDED and cap.value > 0.3
     assert cap.binding_joints or cap.binding_contacts
-    at = torque_budget(asm, asm.q_grasp, object_mass=cap.value, torque_aware=True)
+    at = torque_budget(asm, asm.q_grasp, object_mass=cap.value, objective="torque_aware")
     assert at.status is BudgetStatus.OK
     if cap.binding_joints:
         assert np.max(at.utilisation) == pytest.approx(1.0, abs=1e-5)
         binding = at.joint_names.index(cap.binding_joints[0])
         assert at.utilisation[binding] == pytest.approx(1.0, abs=1e-5)
-    over = torque_budget(asm, asm.q_grasp, object_mass=1.01 * cap.value, torque_aware=True)
+    over = torque_budget(asm, asm.q_grasp, object_mass=1.01 * cap.value, objective="torque_aware")
     assert over.status in (BudgetStatus.OVER_LIMIT, BudgetStatus.SLIPS)
 
 
@@ -83,11 +83,11 @@ def test_torque_aware_never_worse_than_min_norm(assemblies, name):
     asm = assemblies[name]
     for mass in (0.1, 0.3, 0.6):
         plain = torque_budget(asm, asm.q_grasp, object_mass=mass)
-        aware = torque_budget(asm, asm.q_grasp, object_mass=mass, torque_aware=True)
+        aware = torque_budget(asm, asm.q_grasp, object_mass=mass, objective="torque_aware")
         assert np.max(aware.utilisation) <= np.max(plain.utilisation) + 1e-7
         assert aware.forces.residual < 1e-7
         assert aware.forces.objective is statics.BudgetObjective.TORQUE_AWARE
-        assert aware.objective is statics.BudgetObjective.TORQUE_AWARE and aware.torque_aware
+        assert aware.options.objective is statics.BudgetObjective.TORQUE_AWARE
 
 
 def test_torque_aware_holds_what_min_norm_cannot(assemblies):
@@ -99,7 +99,9 @@ def test_torque_aware_holds_what_min_norm_cannot(assemblies):
     for joint in ("joint_0.0", "joint_1.0", "joint_2.0"):
         weak[names.index(joint)] = 0.01
     plain = torque_budget(asm, asm.q_grasp, object_mass=0.3, effort_limits=weak)
-    aware = torque_budget(asm, asm.q_grasp, object_mass=0.3, effort_limits=weak, torque_aware=True)
+    aware = torque_budget(
+        asm, asm.q_grasp, object_mass=0.3, effort_limits=weak, objective="torque_aware"
+    )
     assert plain.status is BudgetStatus.OVER_LIMIT
     assert plain.most_loaded_joint in ("joint_0.0", "joint_1.0", "joint_2.0")
     assert aware.status is BudgetStatus.OK
@@ -256,7 +258,7 @@ def test_safety_factor_two_halves_the_friction_use_and_shrinks_the_capacity(asse
     textbook = torque_budget(asm, asm.q_grasp, safety_factor=1.0)
     for objective in ("min_norm", "torque_aware", "max_margin"):
         b = torque_budget(asm, asm.q_grasp, objective=objective)  # S = 2 by default
-        assert b.safety_factor == 2.0 and b.status is BudgetStatus.OK
+        assert b.options.safety_factor == 2.0 and b.status is BudgetStatus.OK
         uses = np.array([c.friction_utilisation for c in b.contacts])
         assert uses.max() <= 0.5 + 1e-6
         # Against the true mu, directly from the forces.
@@ -396,9 +398,12 @@ def test_bad_safety_factor_objective_and_squeeze(assemblies):
             torque_budget(asm, asm.q_grasp, min_normal_force=bad)
     with pytest.raises(statics.UnknownNameError, match="budget objective 'max_payload'"):
         torque_budget(asm, asm.q_grasp, objective="max_payload")
-    with pytest.raises(statics.InvalidValueError, match="torque_aware"):
-        torque_budget(asm, asm.q_grasp, objective="max_margin", torque_aware=True)
-    assert torque_budget(asm, asm.q_grasp, torque_aware=True).objective.value == "torque_aware"
+    with pytest.warns(DeprecationWarning, match="objective='torque_aware'"):
+        with pytest.raises(statics.InvalidValueError, match="torque_aware"):
+            torque_budget(asm, asm.q_grasp, objective="max_margin", torque_aware=True)
+    with pytest.warns(DeprecationWarning, match="torque_aware= is deprecated"):
+        aware = torque_budget(asm, asm.q_grasp, torque_aware=True)
+    assert aware.options.objective is statics.BudgetObjective.TORQUE_AWARE
 
 
 def test_cli_safety_factor_objective_and_squeeze(capsys):

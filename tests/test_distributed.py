@@ -68,7 +68,7 @@ def test_sweep_on_a_cluster_equals_the_serial_sweep(assemblies, client, rng):
     assembly = assemblies[ROBOT]
     Q = np.tile(assembly.q_grasp, (40, 1))
     Q[:, :6] += 0.3 * rng.normal(size=(40, 6))
-    options = {"object_mass": 0.5, "torque_aware": True}
+    options = {"object_mass": 0.5, "objective": "torque_aware"}
     serial = statics.sweep(assembly, Q, chunk_size=6, **options)
     recipe = functools.partial(robots.load, ROBOT)
     remote = statics.sweep(assembly, Q, chunk_size=6, client=client, recipe=recipe, **options)

@@ -22,8 +22,8 @@ def snapshot(b):
         "tau": b.tau.copy(),
         "limits": b.limits.copy(),
         "w_ext": b.w_ext.copy(),
-        "task_wrench": b.task_wrench.copy(),
-        "capacity_direction": b.capacity_direction.copy(),
+        "task_wrench": b.options.task_wrench.copy(),
+        "capacity_direction": b.options.capacity_direction.copy(),
         "forces": b.forces.forces.copy(),
         "wMo": b.held.wMo.homogeneous.copy(),
         "fMc": [c.fMc.homogeneous.copy() for c in b.held.contacts],
@@ -68,7 +68,14 @@ def test_mutating_every_budget_input_after_the_call_changes_nothing(assemblies):
     assert_same(before, snapshot(b))
 
     # What is read back cannot be changed either.
-    for array in (b.q, b.tau, b.limits, b.w_ext, b.task_wrench, b.capacity_direction):
+    for array in (
+        b.q,
+        b.tau,
+        b.limits,
+        b.w_ext,
+        b.options.task_wrench,
+        b.options.capacity_direction,
+    ):
         with pytest.raises(ValueError):
             array[0] = 42.0
     with pytest.raises(ValueError):

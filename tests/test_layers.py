@@ -185,7 +185,7 @@ def test_the_graph_sees_every_module_and_known_edges(graph: dict[str, set[str]])
     assert {"statics", "statics.model.grasp", "statics.cli.main", "robots.assembly"} <= set(graph)
     assert "statics.model.contacts" in graph["statics.model.grasp"]
     assert "statics.exceptions" in graph["robots"]
-    assert "robots" in graph["statics.cli.main"]
+    assert "robots" in graph["statics.cli.budget"]
 
 
 def test_no_import_cycle(graph: dict[str, set[str]]) -> None:

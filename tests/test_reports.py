@@ -6,48 +6,20 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import robots
-from statics import FingerContact, HeldObject
 from statics.cli.main import main
 from statics.cli.report import format_budget
-from statics.manipulator.budget import BUDGET_SCHEMA, torque_budget
+from statics.manipulator.budget import BUDGET_SCHEMA, BudgetOptions, read_inputs, torque_budget
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "budget-json.md"
 
 
 def rebuild(document):
     """``torque_budget`` called with the document's inputs only."""
-    inputs = document["inputs"]
-    obj = inputs["object"]
-    held = HeldObject(
-        pin.SE3(np.array(obj["wMo"])),
-        tuple(
-            FingerContact(c["frame"], c["frame_id"], pin.SE3(np.array(c["fMc"])), c["name"])
-            for c in obj["contacts"]
-        ),
-        obj["description"],
-    )
-    override = "user override" in inputs["effort_limit_sources"]
-    return torque_budget(
-        robots.load(inputs["robot"]),
-        inputs["q"],
-        held,
-        object_mass=obj["mass_kg"],
-        task_wrench=inputs["task_wrench"],
-        model=inputs["contact_model"],
-        mu=inputs["mu"],
-        gamma=inputs["gamma_m"],
-        cone=inputs["cone"],
-        edges=inputs["edges"],
-        objective=inputs["objective"],
-        safety_factor=inputs["safety_factor"],
-        min_normal_force=inputs["min_normal_force_n"],
-        effort_limits=inputs["effort_limits"] if override else None,
-        capacity_direction=inputs["capacity_direction"],
-    )
+    inputs = read_inputs(document["inputs"])
+    return torque_budget(robots.load(inputs.robot), inputs.q, inputs.held, inputs.options)
 
 
 def without_timings(document):
@@ -58,7 +30,7 @@ def without_timings(document):
     "options",
     [
         {},
-        {"torque_aware": True, "object_mass": 0.5, "model": "point", "mu": 0.8},
+        {"objective": "torque_aware", "object_mass": 0.5, "model": "point", "mu": 0.8},
         {"task_wrench": [0, 0, -1, 0, 0.01, 0], "capacity_direction": [1, 0, 0, 0, 0, 0]},
         {"cone": "outer", "edges": 6, "effort_limits": "weak"},
         {"objective": "max_margin", "safety_factor": 1.5, "min_normal_force": 0.2},
@@ -70,7 +42,8 @@ def test_the_document_reproduces_the_budget(assemblies, options):
         options = options | {"effort_limits": np.array(asm.effort_limits) * 0.5}
     b = torque_budget(asm, asm.q_grasp, **options)
     document = json.loads(json.dumps(b.to_dict(), allow_nan=False))
-    assert document["schema"] == BUDGET_SCHEMA == "grasp-statics.budget/1"
+    assert document["schema"] == BUDGET_SCHEMA == "grasp-statics.budget/2"
+    assert BudgetOptions.from_dict(document["inputs"]) == b.options
     again = rebuild(document)
     np.testing.assert_allclose(again.tau, b.tau, rtol=0, atol=1e-12)
     assert without_timings(again.to_dict()) == without_timings(b.to_dict())
@@ -89,7 +62,7 @@ def test_cli_json_is_exactly_to_dict(assemblies, tmp_path, capsys):
     assert main(["budget", "--mass", "0.4", "--torque-aware", "--json", str(path)]) == 0
     written = json.loads(path.read_text())
     asm = assemblies["ur5_allegro"]
-    expected = torque_budget(asm, asm.q_grasp, object_mass=0.4, torque_aware=True)
+    expected = torque_budget(asm, asm.q_grasp, object_mass=0.4, objective="torque_aware")
     assert without_timings(written) == json.loads(json.dumps(without_timings(expected.to_dict())))
     assert set(written["timings_s"]) == set(expected.timings)
     fingers = {t.name: t.joints for t in asm.fingertips}

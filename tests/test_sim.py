@@ -1,5 +1,6 @@
 """MuJoCo physics check of torque budgets: margin forces hold, boundary forces slip, clamps drop."""
 
+import dataclasses
 import sys
 
 import numpy as np
@@ -10,7 +11,7 @@ import statics
 from statics.cli.main import main
 from statics.manipulator.budget import BudgetStatus, torque_budget
 from statics.sim import HoldStatus, simulate_hold
-from statics.sim.mujoco_model import balanced_inertia, common_ancestor
+from statics.sim.mujoco_model import balanced_inertia
 
 ROBOTS = ["allegro", "ur5_allegro", "panda"]
 #: The physical friction, the budget's defaults.
@@ -20,7 +21,8 @@ MU, GAMMA = 0.5, 0.005
 def margin_budget(asm):
     """The default budget: forces in the cones of mu / 2 and gamma / 2 (safety factor S = 2)."""
     budget = torque_budget(asm, asm.q_grasp)
-    assert budget.safety_factor == 2.0 and (budget.mu, budget.gamma) == (MU, GAMMA)
+    options = budget.options
+    assert options.safety_factor == 2.0 and (options.mu, options.gamma) == (MU, GAMMA)
     return budget
 
 
@@ -96,15 +98,6 @@ def test_balanced_inertia_meets_the_triangle_inequality():
 
 
 @pytest.mark.sim
-def test_palm_is_the_common_ancestor_of_the_fingertips(assemblies):
-    model = assemblies["ur5_allegro"].model
-    tips = [model.frames[t.frame_id].parentJoint for t in assemblies["ur5_allegro"].fingertips]
-    palm = common_ancestor(model, tips)
-    assert model.names[palm] == "wrist_3_joint"
-    assert common_ancestor(assemblies["allegro"].model, [1, 5]) == 0
-
-
-@pytest.mark.sim
 def test_bad_simulation_input(assemblies):
     asm = assemblies["panda"]
     budget = margin_budget(asm)
@@ -113,9 +106,26 @@ def test_bad_simulation_input(assemblies):
     with pytest.raises(statics.InvalidValueError, match="kd"):
         simulate_hold(asm, budget, kd=-1.0)
     held = statics.HeldObject(budget.held.wMo, budget.held.contacts)  # no shape
-    no_shape = type(budget)(**{**budget.__dict__, "held": held})
+    no_shape = dataclasses.replace(budget, held=held)
     with pytest.raises(statics.InvalidValueError, match="obj"):
         simulate_hold(asm, no_shape)
+    other = margin_budget(assemblies["allegro"])
+    for robot, budget_, match in (
+        (None, budget, "robot"),
+        ("panda", budget, "robot"),
+        (asm, None, "budget"),
+        (asm, other, "robot"),  # a budget of another robot
+    ):
+        with pytest.raises(statics.InvalidValueError, match=match):
+            simulate_hold(robot, budget_)
+    for bad in ("0.2", True, None, float("nan"), -1.0):
+        with pytest.raises(statics.InvalidValueError, match="duration"):
+            simulate_hold(asm, budget, duration=bad)
+    for key, bad in (("kd", "soft"), ("kp", None), ("mu", "0.5"), ("gamma", True)):
+        with pytest.raises(statics.InvalidValueError, match=key):
+            simulate_hold(asm, budget, **{key: bad})
+    with pytest.raises(statics.InvalidValueError, match="obj"):
+        simulate_hold(asm, budget, obj="sphere:0.03")
 
 
 def test_without_mujoco_the_error_names_the_extra(assemblies, monkeypatch):

@@ -328,8 +328,8 @@ def test_a_failed_torque_aware_lp_is_not_replaced_by_min_norm_forces(monkeypatch
     asm = assemblies["allegro"]
     plain = torque_budget(asm, asm.q_grasp)
     inject_failure(monkeypatch, "torque-aware forces")
-    b = torque_budget(asm, asm.q_grasp, torque_aware=True)
-    assert b.status is BudgetStatus.SOLVER_FAILED and b.torque_aware
+    b = torque_budget(asm, asm.q_grasp, objective="torque_aware")
+    assert b.status is BudgetStatus.SOLVER_FAILED
     assert b.forces.status is ForceStatus.NUMERICAL_ERROR
     assert b.forces.objective is statics.BudgetObjective.TORQUE_AWARE
     assert not np.array_equal(b.forces.forces, plain.forces.forces)  # the LP's iterate

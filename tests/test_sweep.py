@@ -1,12 +1,14 @@
 """sweep: per-configuration torque budgets as arrays, equal to torque_budget one by one."""
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import statics
 from statics import UnknownNameError
-from statics.manipulator.sweep import hand_joint
+from statics.manipulator.torques import hand_joint
 
 ROBOT = "ur5_allegro"
 
@@ -19,13 +21,19 @@ def arm_configurations(assembly, rng, n, spread=0.3):
 
 
 def assert_point_equals_budget(point, budget, capacity=True):
+    """Every field of the sweep's point equals the same field of the budget."""
+    fields = {f.name for f in dataclasses.fields(point)} | {"wMo"}
+    checked = {"status", "utilisation", "most_loaded_joint", "margin", "capacity"}
+    checked |= {"friction_utilisation", "wMo"}
+    assert fields == checked  # a new field must be compared here
     assert point.status is budget.status
     np.testing.assert_allclose(point.utilisation, budget.utilisation, rtol=0, atol=1e-9)
     assert point.most_loaded_joint == budget.most_loaded_joint
     assert point.margin == pytest.approx(budget.margin, abs=1e-9)
-    np.testing.assert_allclose(
-        point.friction_utilisation, budget.forces.friction_utilisation, rtol=0, atol=1e-9
-    )
+    # Friction use against the true mu, as in the budget's contacts (at most 1 / S).
+    use = [c.friction_utilisation for c in budget.contacts]
+    np.testing.assert_allclose(point.friction_utilisation, use, rtol=0, atol=1e-9)
+    assert point.friction_utilisation.max() <= 1.0 / budget.options.safety_factor + 1e-9
     np.testing.assert_allclose(point.wMo.homogeneous, budget.held.wMo.homogeneous, atol=0)
     if not capacity:
         assert point.capacity is None
@@ -36,16 +44,16 @@ def assert_point_equals_budget(point, budget, capacity=True):
     assert point.capacity.binding_contacts == budget.capacity.binding_contacts
 
 
-@pytest.mark.parametrize("torque_aware", [False, True])
+@pytest.mark.parametrize("objective", ["min_norm", "torque_aware"])
 @pytest.mark.parametrize("capacity", [True, False])
-def test_sweep_equals_torque_budget_at_every_configuration(assemblies, rng, torque_aware, capacity):
+def test_sweep_equals_torque_budget_at_every_configuration(assemblies, rng, objective, capacity):
     assembly = assemblies[ROBOT]
     Q = arm_configurations(assembly, rng, 12)
-    options = {"object_mass": 0.6, "torque_aware": torque_aware}
-    result = statics.sweep(assembly, Q, capacity=capacity, chunk_size=5, **options)
-    assert len(result) == len(Q)
+    options = statics.BudgetOptions(object_mass=0.6, objective=objective)
+    result = statics.sweep(assembly, Q, options=options, capacity=capacity, chunk_size=5)
+    assert len(result) == len(Q) and result.options == options
     for i, q in enumerate(Q):
-        budget = statics.torque_budget(assembly, q, result.held(i), **options)
+        budget = statics.torque_budget(assembly, q, result.held(i), result.options)
         assert_point_equals_budget(result[i], budget, capacity)
 
 
@@ -79,6 +87,13 @@ def test_sweep_with_the_object_placed_at_every_configuration(assemblies, rng):
         np.testing.assert_allclose(result.object_position[i], held.wMo.translation, atol=1e-12)
         budget = statics.torque_budget(assembly, q, held, object_mass=0.3)
         assert_point_equals_budget(result[i], budget)
+        # held(i) is configuration i's own placement, contacts included.
+        again = statics.torque_budget(assembly, q, result.held(i), result.options)
+        assert_point_equals_budget(result[i], again)
+        for mine, theirs in zip(result.held(i).contacts, held.contacts):
+            np.testing.assert_allclose(mine.fMc.homogeneous, theirs.fMc.homogeneous, atol=0)
+    fingertip_moves = [result.held(i).contacts[0].fMc.translation for i in range(len(Q))]
+    assert np.ptp(fingertip_moves, axis=0).max() > 1e-4  # the contacts did move
 
 
 def test_sweep_arrays_have_the_documented_shapes(assemblies, rng):

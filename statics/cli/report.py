@@ -38,31 +38,31 @@ def _vector(values: Sequence[float] | np.ndarray, digits: int = 3) -> str:
 
 def _forces_line(b: TorqueBudget) -> str:
     """Which forces, and the cones they lie in."""
-    name = b.objective.value.replace("_", "-")
+    name = b.options.objective.value.replace("_", "-")
     same = (
         ""
-        if b.objective.value == "min_norm" or not b.same_as_min_norm
+        if b.options.objective.value == "min_norm" or not b.same_as_min_norm
         else (" (the same forces as min-norm)")
     )
-    S = b.safety_factor
-    torsion = " and gamma/S" if b.contact_model.has_torsion else ""
+    S, f_min = b.options.safety_factor, b.options.min_normal_force
+    torsion = " and gamma/S" if b.options.model.has_torsion else ""
     return (
         f"Forces: {name}{same}, in the cones of mu/S{torsion}, safety factor S = {S:g}\n"
-        f"  (friction use at most {100 / S:.0f} %), every normal force >= {b.min_normal_force:g} N"
+        f"  (friction use at most {100 / S:.0f} %), every normal force >= {f_min:g} N"
     )
 
 
 def _header(b: TorqueBudget) -> list[str]:
     p = b.held.wMo.translation
     return [
-        f"Torque budget: {b.robot} holding a {b.object_mass:.3f} kg object"
+        f"Torque budget: {b.robot} holding a {b.options.object_mass:.3f} kg object"
         + (f" ({b.held.description})" if b.held.description else ""),
         f"Object centre in the world frame: {_vector(p)} m",
         *textwrap.wrap(
             f"q (model order, rad or m): {_vector(b.q)}", width=100, subsequent_indent="  "
         ),
-        f"{len(b.contacts)} {b.contact_model.value} contacts, mu = {b.mu:g}"
-        + (f", gamma = {b.gamma:g} m" if b.contact_model.has_torsion else "")
+        f"{len(b.contacts)} {b.options.model.value} contacts, mu = {b.options.mu:g}"
+        + (f", gamma = {b.options.gamma:g} m" if b.options.model.has_torsion else "")
         + f", {b.forces.approximation.value} {b.forces.edges}-edge cones",
         _forces_line(b),
         "",
@@ -152,8 +152,8 @@ def _contact_lines(b: TorqueBudget) -> list[str]:
     ]
     return [
         _table(rows, header, left=2),
-        f"Friction use and normal slack against the true mu = {b.mu:g}"
-        + (f", gamma = {b.gamma:g} m" if b.contact_model.has_torsion else "")
+        f"Friction use and normal slack against the true mu = {b.options.mu:g}"
+        + (f", gamma = {b.options.gamma:g} m" if b.options.model.has_torsion else "")
         + ";\nnormal slack: how much f_n could drop before the contact slips [N].",
         "",
     ]
@@ -172,8 +172,8 @@ def _verdict_lines(b: TorqueBudget) -> list[str]:
         )
     cap = b.capacity
     assumes = (
-        f"forces chosen for the load in the cones of mu/S, S = {b.safety_factor:g},\n"
-        f"  every normal force >= {b.min_normal_force:g} N"
+        f"forces chosen for the load in the cones of mu/S, S = {b.options.safety_factor:g},\n"
+        f"  every normal force >= {b.options.min_normal_force:g} N"
     )
     if cap.status is CapacityStatus.SOLVER_FAILED:
         lines.append(f"Capacity: {cap.binding}")

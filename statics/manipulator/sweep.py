@@ -3,25 +3,25 @@
 ``sweep(robot, Q)`` is :func:`statics.torque_budget` at every row of ``Q``
 (N, nq), with the object and its contacts fixed in the hand: the contacts
 (``FingerContact.fMc``) are fixed on their finger links, and the object is
-fixed in the *hand frame* ``a``, the joint frame closest to the tips that
-carries every contact's link (the palm of an arm + hand). Its pose at the
-first configuration, ``wMo``, gives ``aMo = wMa(q_0)^-1 wMo``, and at every q
-``wMo(q) = wMa(q) aMo`` (``replace_each=True`` places it afresh at each q
-instead, with ``robot.place_object(q)``).
+fixed in the *hand frame* ``h``, the joint frame closest to the tips that
+carries every contact's link (the palm of an arm + hand;
+:attr:`ContactFrames.hand_joint`). Its pose at the first configuration,
+``wMo``, gives ``hMo = wMh(q_0)^-1 wMo``, and at every q ``wMo(q) = wMh(q) hMo``
+(``replace_each=True`` places it afresh at each q instead, with
+``robot.place_object(q)``).
 
-The budget's own steps (:mod:`statics.manipulator.budget`) run with the
-inputs validated once and one ``pin.Data``: the kinematics at each q, the
-grasp (``oMc``, the grasp map and the cones) again only when the finger
-joints change (the object is fixed in the hand, so only ``T(q)``, ``g(q)``
-and ``w_ext`` change with the arm). The configurations that share a grasp
-then go through the other steps together: their min-norm forces in one
-:meth:`ContactForceSolver.solve_many` (certified active sets, the rest by
-PIQP), and their capacity LPs in batches certified by the optimal vertices
-kept so far (:mod:`statics.solvers.vertex`; the others by PIQP, whose
-vertices are kept). A certified answer is the unique optimum, the answer
-``torque_budget`` gives too. Results are arrays, not N objects;
-``result[i]`` is the :class:`SweepPoint` of configuration i, equal to
-``torque_budget(robot, Q[i], result.held(i))``.
+The budget's own steps (:mod:`statics.manipulator.budget.steps`) run with the
+options validated once: the kinematics at each q, the grasp (``oMc``, the grasp
+map and the cones) again only when the finger joints change (the object is fixed
+in the hand, so only ``T(q)``, ``g(q)`` and ``w_ext`` change with the arm). The
+configurations that share a grasp then go through the other steps together: their
+min-norm forces in one :meth:`ContactForceSolver.solve_many` (certified active
+sets, the rest by PIQP), and their capacity LPs in batches certified by the
+optimal vertices kept so far (:mod:`statics.solvers.vertex`; the others by PIQP,
+whose vertices are kept). A certified answer is the unique optimum, the answer
+``torque_budget`` gives too. Results are arrays, not N objects; ``result[i]`` is
+the :class:`SweepPoint` of configuration i, equal to
+``torque_budget(robot, Q[i], result.held(i), result.options)``.
 
 Chunks of ``chunk_size`` configurations run one after another, or on a Dask
 cluster (``client``; :mod:`statics.distributed`), whose workers build the
@@ -31,8 +31,7 @@ robot from ``recipe``.
 from __future__ import annotations
 
 import dataclasses
-import inspect
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,33 +39,17 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from statics.analysis.forces import ForceStatus
 from statics.distributed import chunk_slices, map_chunks
-from statics.exceptions import InvalidValueError, UnknownNameError
-from statics.manipulator.budget import (
-    BudgetObjective,
-    BudgetStatus,
-    Capacity,
-    CapacityStatus,
-    _capacities,
-    _capacity_loads,
-    _contact_frames,
-    _Design,
-    _design,
-    _external_wrench,
-    _forces,
-    _grasp,
-    _Inputs,
-    _inputs,
-    _Kinematics,
-    _kinematics,
-    _Problems,
-    _statuses,
-    torque_budget,
-    velocity_names,
-)
+from statics.exceptions import InvalidValueError
+from statics.manipulator.budget import steps
+from statics.manipulator.budget.capacity import capacities, capacity_loads
+from statics.manipulator.budget.objectives import ForceProblems, forces
+from statics.manipulator.budget.options import BudgetObjective, BudgetOptions
+from statics.manipulator.budget.result import BudgetStatus, Capacity, CapacityStatus
+from statics.manipulator.torques import ContactFrames, velocity_names
 from statics.model.cones import friction_utilisation
 from statics.model.grasp import Grasp
-from statics.scratch import thread_data
 from statics.solvers.vertex import VertexCache
 from statics.types import HeldObject, Robot
 from statics.validation import (
@@ -74,8 +57,9 @@ from statics.validation import (
     PoseField,
     as_array,
     check_joint_limits,
+    check_robot,
+    freeze,
     frozen_dataclass,
-    read_only,
 )
 
 #: Configurations per chunk by default. Each chunk starts with empty caches of active sets
@@ -86,39 +70,14 @@ SWEEP_CHUNK_SIZE = 4096
 BUDGET_STATUSES = tuple(BudgetStatus)
 #: Codes of the ``capacity_status`` array: ``CAPACITY_STATUSES[code]``.
 CAPACITY_STATUSES = tuple(CapacityStatus)
-
-
-def budget_options(options: Mapping[str, Any]) -> dict[str, Any]:
-    """:func:`torque_budget`'s keyword options: those given, its defaults for the rest.
-
-    Raises:
-        UnknownNameError: a name that is not one of its keyword options.
-    """
-    defaults = {
-        name: p.default
-        for name, p in inspect.signature(torque_budget).parameters.items()
-        if p.kind is inspect.Parameter.KEYWORD_ONLY
-    }
-    for name in options:
-        if name not in defaults:
-            raise UnknownNameError("torque_budget option", name, defaults)
-    return defaults | dict(options)
-
-
-def hand_joint(model: pin.Model, frame_ids: Sequence[int]) -> int:
-    """The deepest joint that supports every frame of ``frame_ids`` (the hand frame)."""
-    chains = [list(model.supports[model.frames[fid].parentJoint]) for fid in frame_ids]
-    common = 0
-    for joints in zip(*chains):
-        if len(set(joints)) > 1:
-            break
-        common = joints[0]
-    return int(common)
+#: Capacity LPs certified together (their data is (N, 2 nv + faces, m + 1)).
+CAPACITY_BATCH = 256
 
 
 @frozen_dataclass(eq=False)
 class SweepPoint:
-    """The budget at one configuration of a sweep (the fields of :class:`Sweep` at i).
+    """The budget at one configuration of a sweep (the fields of :class:`Sweep` at i);
+    each field equals the same one of the :class:`TorqueBudget` there.
 
     Attributes:
         status: :class:`statics.BudgetStatus`.
@@ -126,7 +85,8 @@ class SweepPoint:
         most_loaded_joint: the joint with the largest utilisation.
         margin: ``1 - max utilisation`` (the joint headroom).
         capacity: the capacity at q (None when the sweep ran without it).
-        friction_utilisation: per contact (k,); 1 = slipping.
+        friction_utilisation: per contact (k,), against the TRUE mu and gamma, as
+            ``TorqueBudget.contacts[j].friction_utilisation``: at most ``1 / S``.
         wMo: the object's world pose (a fresh ``pin.SE3`` on each read).
     """
 
@@ -144,11 +104,13 @@ class Sweep:
     """Torque budgets at N configurations; every array is read-only, first axis N.
 
     Attributes:
-        robot: the robot's name.
+        robot: the robot's name; options: the budget options of every configuration.
         joint_names: velocity coordinates (nv,); contact_names: the contacts (k,).
         first_held: the object and contacts at the first configuration.
-        hand_joint: the joint whose frame carries the object (``aMo``).
-        aMo: the object in that frame (None with ``replace_each``).
+        hand_joint: the joint whose frame carries the object (``hMo``).
+        hMo: the object in that frame (None with ``replace_each``).
+        placements: with ``replace_each``, the object and contacts at each
+            configuration (N,); else None.
         status: codes (N,) of :data:`BUDGET_STATUSES`.
         utilisation: (N, nv); most_loaded: (N,) indices into ``joint_names``.
         margin: (N,) ``1 - max utilisation``.
@@ -156,16 +118,18 @@ class Sweep:
             :data:`CAPACITY_STATUSES`; binding_joints (N, nv) and binding_contacts
             (N, k): what binds it. All four None when the sweep ran without capacity.
         capacity_quantity: ``"mass"`` or ``"task_wrench_scale"``.
-        friction_utilisation: (N, k).
+        friction_utilisation: (N, k), against the TRUE mu and gamma (at most ``1 / S``).
         object_position: (N, 3) [m]; object_rotation: (N, 3, 3), world frame.
     """
 
     robot: str
+    options: BudgetOptions
     joint_names: tuple[str, ...]
     contact_names: tuple[str, ...]
     first_held: HeldObject
     hand_joint: str
-    aMo: pin.SE3 | None
+    hMo: pin.SE3 | None
+    placements: tuple[HeldObject, ...] | None
     status: np.ndarray
     utilisation: np.ndarray
     most_loaded: np.ndarray
@@ -185,33 +149,37 @@ class Sweep:
     def __getitem__(self, i: int) -> SweepPoint:
         if not -len(self) <= i < len(self):
             raise IndexError(f"configuration {i} of a sweep of {len(self)}")
-        capacity = None
-        if (
-            self.capacity is not None  # the four are set together, or none is
-            and self.capacity_status is not None
-            and self.binding_joints is not None
-            and self.binding_contacts is not None
-        ):
-            binding = self.binding_joints[i], self.binding_contacts[i]
-            capacity = Capacity(
-                CAPACITY_STATUSES[self.capacity_status[i]],
-                float(self.capacity[i]),
-                self.capacity_quantity,
-                tuple(n for n, b in zip(self.joint_names, binding[0]) if b),
-                tuple(n for n, b in zip(self.contact_names, binding[1]) if b),
-            )
         return SweepPoint(
             status=BUDGET_STATUSES[self.status[i]],
             utilisation=self.utilisation[i],
             most_loaded_joint=self.joint_names[self.most_loaded[i]],
             margin=float(self.margin[i]),
-            capacity=capacity,
+            capacity=self._capacity(i),
             friction_utilisation=self.friction_utilisation[i],
             wMo=pin.SE3(self.object_rotation[i], self.object_position[i]),
         )
 
+    def _capacity(self, i: int) -> Capacity | None:
+        if (
+            self.capacity is None  # the four are set together, or none is
+            or self.capacity_status is None
+            or self.binding_joints is None
+            or self.binding_contacts is None
+        ):
+            return None
+        joints, contacts = self.binding_joints[i], self.binding_contacts[i]
+        return Capacity(
+            CAPACITY_STATUSES[self.capacity_status[i]],
+            float(self.capacity[i]),
+            self.capacity_quantity,
+            tuple(n for n, b in zip(self.joint_names, joints) if b),
+            tuple(n for n, b in zip(self.contact_names, contacts) if b),
+        )
+
     def held(self, i: int) -> HeldObject:
         """The object and contacts at configuration i (``torque_budget``'s ``held``)."""
+        if self.placements is not None:
+            return self.placements[i]
         return HeldObject(self[i].wMo, self.first_held.contacts, self.first_held.description)
 
     @property
@@ -228,18 +196,22 @@ class Sweep:
 
 @dataclass(frozen=True)
 class _Setup:
-    """What every chunk needs, the same for all (pickled to the workers)."""
+    """What every chunk needs, the same for all (pickled to the workers): the object at
+    the first configuration and its pose in the hand, whether it is placed afresh at
+    every q, the effort limits, and the options."""
 
-    q0: np.ndarray
-    held: HeldObject | None
+    held: HeldObject
+    hMo: pin.SE3
     replace_each: bool
     capacity: bool
-    options: Mapping[str, Any]
+    limits: np.ndarray
+    options: BudgetOptions
 
 
 @dataclass(frozen=True)
 class _Chunk:
-    """The compact arrays of one chunk of configurations."""
+    """The compact arrays of one chunk of configurations (and, with ``replace_each``,
+    its placements)."""
 
     status: np.ndarray
     utilisation: np.ndarray
@@ -249,13 +221,14 @@ class _Chunk:
     capacity_status: np.ndarray
     binding_joints: np.ndarray
     binding_contacts: np.ndarray
-    forces: np.ndarray
+    friction_utilisation: np.ndarray
     object_position: np.ndarray
     object_rotation: np.ndarray
+    placements: list[HeldObject]
 
     @classmethod
-    def zeros(cls, n: int, nv: int, k: int, m: int) -> _Chunk:
-        """Arrays for n configurations of nv velocities, k contacts and m force components."""
+    def zeros(cls, n: int, nv: int, k: int) -> _Chunk:
+        """Arrays for n configurations of nv velocities and k contacts."""
         return cls(
             status=np.zeros(n, dtype=np.uint8),
             utilisation=np.zeros((n, nv)),
@@ -265,14 +238,15 @@ class _Chunk:
             capacity_status=np.zeros(n, dtype=np.uint8),
             binding_joints=np.zeros((n, nv), dtype=bool),
             binding_contacts=np.zeros((n, k), dtype=bool),
-            forces=np.zeros((n, m)),
+            friction_utilisation=np.zeros((n, k)),
             object_position=np.zeros((n, 3)),
             object_rotation=np.zeros((n, 3, 3)),
+            placements=[],
         )
 
 
-#: Capacity LPs certified together (their data is (N, 2 nv + faces, m + 1)).
-CAPACITY_BATCH = 256
+#: The arrays of a :class:`_Chunk` (its fields but the placements).
+_ARRAYS = tuple(f.name for f in dataclasses.fields(_Chunk) if f.name != "placements")
 
 
 @dataclass(frozen=True)
@@ -281,12 +255,11 @@ class _Segment:
 
     start: int
     grasp: Grasp
-    design: _Design
-    inputs: _Inputs
+    design: steps.Design
 
 
 class _Engine:
-    """The budget's steps for one chunk, set up at the first configuration.
+    """The budget's steps for one chunk of configurations.
 
     Each q gets its kinematics; consecutive configurations with the same grasp (the
     fingers still, or the object fixed in the hand) then go through the rest of the
@@ -296,115 +269,110 @@ class _Engine:
     """
 
     def __init__(self, robot: Robot, setup: _Setup) -> None:
-        self.robot, self.setup = robot, setup
-        model = robot.model
-        self.inputs: _Inputs = _inputs(robot, setup.q0, setup.held, **setup.options)
-        self.joint_names = velocity_names(model)
-        contacts = self.inputs.held.contacts
-        frame_ids = [c.frame_id for c in contacts]
-        self.anchor = hand_joint(model, frame_ids)
-        self.frames = _contact_frames(self.inputs)
-        kin = _kinematics(model, self.frames, self.inputs.q)
-        wMo = self.inputs.held.wMo
-        self.aMo = thread_data(model).oMi[self.anchor].actInv(wMo)
-        self.grasp0 = _grasp(self.inputs, wMo, kin.wMcs)
-        self.gravity = model.gravity.linear.copy()
-        self.problems = _Problems()
+        self.robot, self.setup, self.options = robot, setup, setup.options
+        self.problems = ForceProblems()
         self.vertices = VertexCache()
-        # The coordinates that move a contact in the hand frame (the fingers): while they
-        # keep their values, so do oMc, the grasp and its cones.
-        anchor_joints = set(model.supports[self.anchor])
-        finger_joints = sorted(
-            {j for fid in frame_ids for j in model.supports[model.frames[fid].parentJoint]}
-            - anchor_joints
-        )
-        self.finger_q = np.array(
-            [
-                i
-                for j in finger_joints
-                for i in range(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])
-            ],
-            dtype=int,
-        )
+        self.frames = steps.contact_frames(robot.model, setup.held, self.options)
+        self.finger_q = finger_coordinates(robot.model, self.frames)
+        self.names = [c.name for c in setup.held.contacts]
         self._fingers: np.ndarray | None = None
 
     def run(self, Q: np.ndarray) -> _Chunk:
-        n, nv, k = len(Q), self.robot.model.nv, len(self.inputs.held.contacts)
-        m = self.grasp0.dim
-        out = _Chunk.zeros(n, nv, k, m)
-        T, g = np.zeros((n, nv, m)), np.zeros((n, nv))
+        """The arrays of the configurations ``Q`` (n, nq), checked."""
+        model = self.robot.model
+        n, nv = len(Q), model.nv
+        out = _Chunk.zeros(n, nv, len(self.names))
+        T, g = np.zeros((n, nv, self.options.model.dim * len(self.names))), np.zeros((n, nv))
         segments: list[_Segment] = []
         for i, q in enumerate(Q):
-            kin, wMo, segment = self._configuration(i, q)
+            kin, wMo, grasp = self._configuration(q, out.placements)
             T[i], g[i] = kin.T, kin.tau_gravity
             out.object_position[i] = wMo.translation
             out.object_rotation[i] = wMo.rotation
-            if segment is not None:
-                segments.append(segment)
+            if grasp is not None:
+                design = steps.design(grasp, self.options, kin, self.setup.limits)
+                segments.append(_Segment(i, grasp, design))
         stops = [s.start for s in segments[1:]] + [n]
         for segment, stop in zip(segments, stops):
             self._segment(segment, slice(segment.start, stop), T, g, out)
         return out
 
-    def _configuration(self, i: int, q: np.ndarray) -> tuple[_Kinematics, pin.SE3, _Segment | None]:
-        """The kinematics and object pose at q, and a new segment if q starts one."""
-        model, inputs = self.robot.model, self.inputs
-        if self.setup.replace_each:
-            held = self.robot.place_object(q)
-            inputs = dataclasses.replace(inputs, q=q, held=held)
-            kin = _kinematics(model, _contact_frames(inputs), q)  # its own contacts
-            grasp = _grasp(inputs, held.wMo, kin.wMcs)
-            return kin, held.wMo, _Segment(i, grasp, _design(grasp, inputs, kin), inputs)
+    def _configuration(
+        self, q: np.ndarray, placements: list[HeldObject]
+    ) -> tuple[steps.Kinematics, pin.SE3, Grasp | None]:
+        """The kinematics and object pose at q, and a new grasp if q starts one."""
+        model, options = self.robot.model, self.options
+        if self.setup.replace_each:  # a placement, frames and grasp of its own
+            held = steps.check_held(model, self.robot.place_object(q))
+            if len(held.contacts) != len(self.names):
+                raise InvalidValueError(
+                    "replace_each", True, "placements with the same contacts at every q"
+                )
+            placements.append(held)
+            kin = steps.kinematics(model, steps.contact_frames(model, held, options), q)
+            return kin, held.wMo, steps.design_grasp(options, held.wMo, self.names, kin.wMcs)
+        kin = steps.kinematics(model, self.frames, q)
+        wMo = kin.wMh * self.setup.hMo
         fingers = q[self.finger_q]
-        same = self._fingers is not None and np.array_equal(self._fingers, fingers)
-        kin = _kinematics(model, self.frames, q, poses=not same)
-        wMo = thread_data(model).oMi[self.anchor] * self.aMo  # the data kin just wrote
-        if same:
+        if self._fingers is not None and np.array_equal(self._fingers, fingers):
             return kin, wMo, None
         # The object fixed in the hand and the fingers moved: a new grasp.
         self._fingers = fingers.copy()
-        grasp = _grasp(inputs, wMo, kin.wMcs)
-        return kin, wMo, _Segment(i, grasp, _design(grasp, inputs, kin), inputs)
+        return kin, wMo, steps.design_grasp(options, wMo, self.names, kin.wMcs)
 
     def _segment(
         self, segment: _Segment, s: slice, T: np.ndarray, g: np.ndarray, out: _Chunk
     ) -> None:
         """The forces, torques, statuses and capacities of the configurations ``s``."""
-        grasp, design, inputs = segment.grasp, segment.design, segment.inputs
+        options, limits = self.options, self.setup.limits
         oRw = np.swapaxes(out.object_rotation[s], 1, 2)
-        loads = _external_wrench(inputs, oRw, self.gravity)
+        loads = steps.loads(options, oRw, self.robot.model.gravity.linear)
         T_s, g_s = T[s], g[s]
-        if inputs.objective is BudgetObjective.MIN_NORM:
-            batch = self.problems.force_solver(grasp, inputs).solve_many(loads.w_ext, polish=True)
-            F, force_status = batch.forces, list(batch.status)
-        else:
-            chosen = [
-                _forces(
-                    grasp,
-                    dataclasses.replace(design, T=T_j, g=g_j),
-                    w_j,
-                    inputs,
-                    self.problems,
-                ).chosen
-                for T_j, g_j, w_j in zip(T_s, g_s, loads.w_ext)
-            ]
-            F, force_status = np.array([c.forces for c in chosen]), [c.status for c in chosen]
+        F, force_status = self._forces(segment, T_s, g_s, loads.w_ext)
         tau = g_s + (T_s @ F[..., None])[..., 0]
-        utilisation = np.abs(tau) / inputs.limits
-        out.status[s] = [
-            BUDGET_STATUSES.index(b) for b in _statuses(force_status, tau, inputs.limits)
-        ]
+        utilisation = np.abs(tau) / limits
+        codes = [BUDGET_STATUSES.index(b) for b in steps.statuses(force_status, tau, limits)]
+        out.status[s] = codes
         out.utilisation[s] = utilisation
         out.most_loaded[s] = np.argmax(utilisation, axis=1)
         out.margin[s] = 1.0 - np.max(utilisation, axis=1)
-        out.forces[s] = F
-        if not self.setup.capacity:
-            return
-        direction, w_fixed, _ = _capacity_loads(inputs, loads, oRw)
+        model = options.model
+        f = F.reshape(len(F), -1, model.dim)
+        out.friction_utilisation[s] = friction_utilisation(f, model, options.mu, options.gamma)
+        if self.setup.capacity:
+            self._capacities(segment, s, T_s, g_s, loads, oRw, out)
+
+    def _forces(
+        self, segment: _Segment, T_s: np.ndarray, g_s: np.ndarray, W: np.ndarray
+    ) -> tuple[np.ndarray, list[ForceStatus]]:
+        """The objective's forces (n, m) and their statuses at the configurations of one
+        grasp: min-norm ones in one certified batch, the others one by one."""
+        grasp, options = segment.grasp, self.options
+        if options.objective is BudgetObjective.MIN_NORM:
+            batch = self.problems.force_solver(grasp, options).solve_many(W, polish=True)
+            return batch.forces, list(batch.status)
+        chosen = [
+            forces(grasp, segment.design.at(T_j, g_j), w_j, options, self.problems).chosen
+            for T_j, g_j, w_j in zip(T_s, g_s, W)
+        ]
+        return np.array([c.forces for c in chosen]), [c.status for c in chosen]
+
+    def _capacities(
+        self,
+        segment: _Segment,
+        s: slice,
+        T_s: np.ndarray,
+        g_s: np.ndarray,
+        loads: steps.Loads,
+        oRw: np.ndarray,
+        out: _Chunk,
+    ) -> None:
+        """The capacities of the configurations ``s``, :data:`CAPACITY_BATCH` at a time."""
+        direction, w_fixed, _ = capacity_loads(self.options, loads, oRw)
         for start in range(0, len(T_s), CAPACITY_BATCH):
             part = slice(start, start + CAPACITY_BATCH)
-            found = _capacities(
-                design, T_s[part], g_s[part], direction[part], w_fixed[part], self.vertices
+            found = capacities(
+                segment.design, T_s[part], g_s[part], direction[part], w_fixed[part], self.vertices
             )
             rows = slice(s.start + start, s.start + start + len(found.value))
             out.capacity[rows] = found.value
@@ -413,10 +381,18 @@ class _Engine:
             out.binding_contacts[rows] = found.binding_contacts
 
 
-def _frozen(array: np.ndarray) -> np.ndarray:
-    """``array`` itself, made read-only (no copy: the sweep's arrays are not shared)."""
-    array.flags.writeable = False
-    return array
+def finger_coordinates(model: pin.Model, frames: ContactFrames) -> np.ndarray:
+    """The configuration coordinates that move a contact in the hand frame (the fingers):
+    while they keep their values, so do ``oMc``, the grasp and its cones."""
+    hand = set(model.supports[frames.hand_joint])
+    joints = sorted(
+        {j for fid in frames.frame_ids for j in model.supports[model.frames[fid].parentJoint]}
+        - hand
+    )
+    return np.array(
+        [i for j in joints for i in range(model.idx_qs[j], model.idx_qs[j] + model.nqs[j])],
+        dtype=int,
+    )
 
 
 def _sweep_chunk(robot: Robot, setup: _Setup, Q: np.ndarray) -> _Chunk:
@@ -444,10 +420,33 @@ def _checked(model: pin.Model, Q: np.ndarray, rows: slice, within_limits: bool) 
     return Q_rows
 
 
+def _flag(name: str, value: object) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise InvalidValueError(name, value, "True or False")
+    return bool(value)
+
+
+def _setup(
+    robot: Robot,
+    q0: np.ndarray,
+    held: HeldObject | None,
+    options: BudgetOptions,
+    replace_each: bool,
+    capacity: bool,
+) -> _Setup:
+    """The first configuration's inputs, object and hand pose, checked once here."""
+    inputs = steps.check_inputs(robot, q0, held, options)
+    first = steps.place(robot, inputs)
+    kin = steps.kinematics(robot.model, steps.contact_frames(robot.model, first, options), q0)
+    hMo = kin.wMh.actInv(first.wMo)
+    return _Setup(first, hMo, replace_each, capacity, inputs.limits, options)
+
+
 def sweep(
     robot: Robot,
     Q: npt.ArrayLike,
     held: HeldObject | None = None,
+    options: BudgetOptions | None = None,
     *,
     replace_each: bool = False,
     capacity: bool = True,
@@ -455,7 +454,7 @@ def sweep(
     progress: bool = False,
     client: Any = None,
     recipe: Callable[[], Robot] | None = None,
-    **options: Any,
+    **overrides: Any,
 ) -> Sweep:
     """:func:`statics.torque_budget` at every configuration of ``Q``, as arrays.
 
@@ -464,6 +463,7 @@ def sweep(
         Q: configurations (N, nq); a memory-mapped array is read one chunk at a time.
         held: the object and contacts at ``Q[0]``; default ``robot.place_object(Q[0])``.
             They then move with the hand (module docstring).
+        options: the budget options of every configuration (:class:`BudgetOptions`).
         replace_each: place the object afresh at every q (``robot.place_object(q)``).
         capacity: also compute the capacity at every q (one more LP per q).
         chunk_size: configurations per chunk (per task on a cluster).
@@ -471,15 +471,16 @@ def sweep(
         client: a ``dask.distributed.Client``: the chunks run on its workers.
         recipe: with ``client``, a picklable callable that builds ``robot`` on each
             worker, e.g. ``functools.partial(robots.load, "ur5_allegro")``.
-        options: :func:`statics.torque_budget`'s keyword options (``object_mass``,
-            ``mu``, ``torque_aware``...), validated once.
+        overrides: options changed from ``options``, by name (``object_mass``, ``mu``...).
 
     Raises:
         InvalidValueError: ``client`` without ``recipe``, or an empty ``Q``.
-        UnknownNameError: an option that :func:`torque_budget` does not take.
+        UnknownNameError: an override that is not a budget option.
         ShapeError, NonFiniteError: a bad configuration (its chunk is named).
     """
-    nq = robot.model.nq
+    options = BudgetOptions.of(options, **overrides)
+    replace_each, capacity = _flag("replace_each", replace_each), _flag("capacity", capacity)
+    nq = check_robot("robot", robot).nq
     Q = Q if isinstance(Q, np.ndarray) else np.asarray(Q, dtype=float)  # a memmap stays one
     if np.ndim(Q) != 2 or np.shape(Q)[1] != nq or np.shape(Q)[0] == 0:
         as_array("Q", Q, (None, nq))  # a ShapeError for the wrong shape
@@ -491,14 +492,9 @@ def sweep(
             "a picklable callable that builds the robot on each worker, "
             "e.g. functools.partial(robots.load, name), when a client is given",
         )
-    n = len(Q)
-    q0 = read_only(as_array("Q[0]", Q[0], (nq,)))
-    options = budget_options(options)
-    held = robot.place_object(q0) if held is None and not replace_each else held
-    setup = _Setup(q0, held, replace_each, capacity, options)
-    first = _Engine(robot, setup)  # validates the options and the object once, here
-    slices = chunk_slices(n, chunk_size)
-    within_limits = not options.get("allow_outside_limits", False)
+    setup = _setup(robot, as_array("Q[0]", Q[0], (nq,)), held, options, replace_each, capacity)
+    slices = chunk_slices(len(Q), chunk_size)
+    within_limits = not options.allow_outside_limits
     chunks = ((setup, _checked(robot.model, Q, s, within_limits)) for s in slices)
     results = map_chunks(
         _sweep_chunk,
@@ -509,38 +505,40 @@ def sweep(
         sizes=[s.stop - s.start for s in slices],
         progress=progress,
     )
-    nv, k = robot.model.nv, len(first.inputs.held.contacts)
-    out = _Chunk.zeros(n, nv, k, 0)  # the forces are gathered as friction use
-    friction = np.zeros((n, k))
-    contact0 = first.grasp0.contacts[0]
-    model = contact0.model
-    for s, chunk in zip(slices, results):
-        for field in dataclasses.fields(_Chunk):
-            if field.name != "forces":
-                getattr(out, field.name)[s] = getattr(chunk, field.name)
-        f = chunk.forces.reshape(len(chunk.forces), k, model.dim)
-        friction[s] = friction_utilisation(f, model, contact0.mu, contact0.gamma)
-    for field in dataclasses.fields(_Chunk):
-        _frozen(getattr(out, field.name))
-    found = (out.capacity, out.capacity_status, out.binding_joints, out.binding_contacts)
-    capacity_arrays = found if capacity else (None, None, None, None)
+    return _gathered(robot, setup, slices, results)
+
+
+def _gathered(robot: Robot, setup: _Setup, slices: list[slice], chunks: Any) -> Sweep:
+    """The :class:`Sweep` of the chunks' arrays, in order."""
+    model, n = robot.model, slices[-1].stop
+    out = _Chunk.zeros(n, model.nv, len(setup.held.contacts))
+    for s, chunk in zip(slices, chunks):
+        for name in _ARRAYS:
+            getattr(out, name)[s] = getattr(chunk, name)
+        out.placements.extend(chunk.placements)
+    freeze(*(getattr(out, name) for name in _ARRAYS))
+    capacity = setup.capacity
     return Sweep(
         robot=robot.name,
-        joint_names=first.joint_names,
-        contact_names=tuple(c.name for c in first.inputs.held.contacts),
-        first_held=first.inputs.held,
-        hand_joint=robot.model.names[first.anchor],
-        aMo=None if replace_each else first.aMo,
+        options=setup.options,
+        joint_names=velocity_names(model),
+        contact_names=tuple(c.name for c in setup.held.contacts),
+        first_held=setup.held,
+        hand_joint=model.names[steps.contact_frames(model, setup.held, setup.options).hand_joint],
+        hMo=None if setup.replace_each else setup.hMo,
+        placements=tuple(out.placements) if setup.replace_each else None,
         status=out.status,
         utilisation=out.utilisation,
         most_loaded=out.most_loaded,
         margin=out.margin,
-        capacity=capacity_arrays[0],
-        capacity_status=capacity_arrays[1],
-        binding_joints=capacity_arrays[2],
-        binding_contacts=capacity_arrays[3],
-        capacity_quantity="mass" if options["capacity_direction"] is None else "task_wrench_scale",
-        friction_utilisation=_frozen(friction),
+        capacity=out.capacity if capacity else None,
+        capacity_status=out.capacity_status if capacity else None,
+        binding_joints=out.binding_joints if capacity else None,
+        binding_contacts=out.binding_contacts if capacity else None,
+        capacity_quantity=(
+            "mass" if setup.options.capacity_direction is None else "task_wrench_scale"
+        ),
+        friction_utilisation=out.friction_utilisation,
         object_position=out.object_position,
         object_rotation=out.object_rotation,
     )

@@ -29,6 +29,7 @@ Pure Pinocchio and numpy: one ``computeJointJacobians`` and one
 from __future__ import annotations
 
 import dataclasses
+import weakref
 from collections.abc import Sequence
 
 import numpy as np
@@ -36,7 +37,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from statics.exceptions import InvalidValueError, ShapeError
-from statics.validation import as_array, as_int, as_se3, check_instance
+from statics.validation import as_array, as_int, as_se3, check_instance, freeze
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -52,12 +53,6 @@ class JointTorques:
     tau_gravity: np.ndarray
     tau_grasp: np.ndarray
     tau: np.ndarray
-
-
-def _read_only(array: np.ndarray) -> np.ndarray:
-    array = np.array(array, dtype=float)
-    array.flags.writeable = False
-    return array
 
 
 def _check_contacts(
@@ -141,11 +136,10 @@ def joint_torques(
     J_c = contact_jacobians(model, data, q, frame_ids, fMc)
     tau_gravity = pin.computeGeneralizedGravity(model, data, q)
     tau_grasp = np.einsum("kij,ki->j", J_c, wrenches_c)
-    return JointTorques(
-        tau_gravity=_read_only(tau_gravity),
-        tau_grasp=_read_only(tau_grasp),
-        tau=_read_only(tau_gravity + tau_grasp),
-    )
+    tau_gravity = tau_gravity.copy()
+    tau = tau_gravity + tau_grasp
+    freeze(tau_gravity, tau_grasp, tau)
+    return JointTorques(tau_gravity=tau_gravity, tau_grasp=tau_grasp, tau=tau)
 
 
 def torque_map(
@@ -177,8 +171,84 @@ def torque_map(
     if len(bases) != len(frame_ids):
         raise ShapeError("bases", (len(bases),), f"one basis per contact ({len(frame_ids)})")
     if validate:
+        q = as_array("q", q, (model.nq,))
+        ids, placements = _check_contacts(model, frame_ids, fMc)
         bases = [as_array(f"bases[{i}]", basis, (6, None)) for i, basis in enumerate(bases)]
-    J_c = contact_jacobians(model, data, q, frame_ids, fMc, validate)
-    if not bases:
-        return np.zeros((model.nv, 0))
-    return np.hstack([J.T @ basis for J, basis in zip(J_c, bases)])
+    else:
+        ids, placements = list(frame_ids), list(fMc)
+    frames = ContactFrames.on(model, ids, placements, [np.asarray(B, dtype=float) for B in bases])
+    pin.computeJointJacobians(model, data, q)
+    return frames.torque_map(model, data)
+
+
+def hand_joint(model: pin.Model, frame_ids: Sequence[int]) -> int:
+    """The deepest joint that supports every frame of ``frame_ids`` (the hand; 0, the
+    universe, when no joint carries them all or there are none)."""
+    chains = [list(model.supports[model.frames[fid].parentJoint]) for fid in frame_ids]
+    common = 0
+    for joints in zip(*chains):
+        if len(set(joints)) > 1:
+            break
+        common = joints[0]
+    return int(common)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ContactFrames:
+    """Contact frames fixed on model frames, read once for the torque map at any q.
+
+    Attributes:
+        frame_ids: the model frame f_i each contact c_i is fixed to (k,).
+        fMcs: the contact frames in those frames (k poses).
+        wrench_maps: ``cXf_i^T B_i`` (6, d_i) each: a contact force f_i as the wrench
+            on frame f_i, so that ``T_i = J_fi^T cXf_i^T B_i`` (``J_ci = cXf_i J_fi``).
+        hand_joint: the deepest joint carrying every f_i (:func:`hand_joint`).
+    """
+
+    frame_ids: tuple[int, ...]
+    fMcs: tuple[pin.SE3, ...]
+    wrench_maps: tuple[np.ndarray, ...]
+    hand_joint: int
+
+    @classmethod
+    def on(
+        cls,
+        model: pin.Model,
+        frame_ids: Sequence[int],
+        fMcs: Sequence[pin.SE3],
+        bases: Sequence[np.ndarray],
+    ) -> ContactFrames:
+        """The frames of validated ids, placements and bases (one per contact)."""
+        maps = [fMc.inverse().toActionMatrix().T @ B for fMc, B in zip(fMcs, bases)]
+        for array in maps:
+            freeze(array)
+        ids = tuple(int(fid) for fid in frame_ids)
+        return cls(ids, tuple(fMcs), tuple(maps), hand_joint(model, ids))
+
+    def torque_map(self, model: pin.Model, data: pin.Data) -> np.ndarray:
+        """``T = [J_c1^T B_1 ... J_ck^T B_k]`` (nv, sum d_i) at the configuration of the
+        last ``pin.computeJointJacobians(model, data, q)``."""
+        blocks = [
+            pin.getFrameJacobian(model, data, fid, pin.LOCAL).T @ M
+            for fid, M in zip(self.frame_ids, self.wrench_maps)
+        ]
+        return np.hstack(blocks) if blocks else np.zeros((model.nv, 0))
+
+    def world_poses(self, data: pin.Data) -> tuple[pin.SE3, ...]:
+        """``wMc_i = wMf_i fMc_i`` after ``pin.updateFramePlacements(model, data)``."""
+        return tuple(data.oMf[fid] * fMc for fid, fMc in zip(self.frame_ids, self.fMcs))
+
+
+_VELOCITY_NAMES: weakref.WeakKeyDictionary[pin.Model, tuple[str, ...]] = weakref.WeakKeyDictionary()
+
+
+def velocity_names(model: pin.Model) -> tuple[str, ...]:
+    """Name of each velocity coordinate, the entries of ``tau`` (joint name, suffixed by
+    the axis for multi-dof joints); computed once per model."""
+    names = _VELOCITY_NAMES.get(model)
+    if names is None:
+        listed: list[str] = []
+        for nv, name in zip(list(model.nvs)[1:], list(model.names)[1:]):
+            listed += [name] if nv == 1 else [f"{name}[{i}]" for i in range(nv)]
+        names = _VELOCITY_NAMES[model] = tuple(listed)
+    return names

@@ -327,7 +327,7 @@ class BudgetScene(Scene):
                 links=True,
                 unloaded=_any_unloaded(budget.forces),
                 warnings=bool(link_contacts),
-                safety_factor=budget.safety_factor,
+                safety_factor=budget.options.safety_factor,
             ),
             title=title,
             notes=["Arrows show through the fingers; labels: normal force, friction use."],

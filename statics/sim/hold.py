@@ -27,6 +27,7 @@ from __future__ import annotations
 import enum
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import coal
 import numpy as np
@@ -35,17 +36,17 @@ import pinocchio as pin
 from statics.exceptions import InvalidValueError
 from statics.manipulator.budget import TorqueBudget
 from statics.manipulator.geometry import RigidObject
+from statics.manipulator.torques import hand_joint
 from statics.sim.mujoco_model import (
     CONDIM,
     TIMESTEP,
     Friction,
     SimRobot,
     add_object,
-    common_ancestor,
     require_mujoco,
     robot_spec,
 )
-from statics.validation import read_only
+from statics.validation import as_real, check_instance, check_robot, freeze, read_only
 
 #: Default joint impedance: stiffness [N m/rad or N/m] and damping [N m s/rad or N s/m].
 KP, KD = 5.0, 0.02
@@ -55,6 +56,8 @@ TRANSLATION_THRESHOLD, ROTATION_THRESHOLD = 2e-3, np.deg2rad(2.0)
 DROP_DISTANCE = 0.05
 #: Interval [s] at which drift and feedback torques are sampled.
 SAMPLE_PERIOD = 2e-3
+#: Fraction of its effort limit at which an actuator counts as saturated (round-off).
+SATURATED = 1.0 - 1e-9
 
 
 class HoldStatus(enum.Enum):
@@ -146,11 +149,194 @@ def _object_geometry(
     )
 
 
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise InvalidValueError(name, value, "a finite value > 0")
-    return value
+def _positive(name: str, value: object) -> float:
+    number = as_real(name, value, "a finite real number > 0")
+    if number <= 0.0:
+        raise InvalidValueError(name, value, "a finite real number > 0")
+    return number
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """The simulation's settings, checked."""
+
+    duration: float
+    friction: Friction
+    kp: float
+    kd: float
+    translation_threshold: float
+    rotation_threshold: float
+
+
+def _settings(
+    robot: object,
+    budget: object,
+    obj: object,
+    duration: object,
+    mu: object,
+    gamma: object,
+    gains: tuple[object, object],
+    thresholds: tuple[object, object],
+) -> _Settings:
+    """Every argument of :func:`simulate_hold` checked before any work."""
+    budget = check_instance("budget", budget, TorqueBudget, "a statics.TorqueBudget")
+    check_budget_of(robot, budget)
+    if obj is not None:
+        check_instance("obj", obj, RigidObject, "a statics.RigidObject or None")
+    kd = as_real("kd", gains[1], "a finite damping >= 0")
+    if kd < 0.0:
+        raise InvalidValueError("kd", gains[1], "a finite damping >= 0")
+    options = budget.options
+    mu = options.mu if mu is None else _positive("mu", mu)  # the true friction, not mu / S
+    gamma = options.gamma if gamma is None else as_real("gamma", gamma, "a torsional friction")
+    if gamma < 0.0:
+        raise InvalidValueError("gamma", gamma, "a finite torsional friction >= 0 [m]")
+    return _Settings(
+        duration=_positive("duration", duration),
+        friction=Friction(CONDIM[options.model.value], mu, gamma),
+        kp=_positive("kp", gains[0]),
+        kd=kd,
+        translation_threshold=_positive("translation_threshold", thresholds[0]),
+        rotation_threshold=_positive("rotation_threshold", thresholds[1]),
+    )
+
+
+def check_budget_of(robot: object, budget: TorqueBudget) -> None:
+    """Refuse a robot that is not the one the budget was computed for."""
+    model = check_robot("robot", robot)
+    name = getattr(robot, "name", None)
+    if name != budget.robot or model.nq != budget.q.size or model.nv != budget.tau.size:
+        raise InvalidValueError(
+            "robot", robot, f"the robot the budget was computed for ({budget.robot!r})"
+        )
+
+
+@dataclass(frozen=True)
+class _Model:
+    """The compiled MuJoCo model and data, and where the budget's joints and bodies are."""
+
+    m: Any
+    d: Any
+    names: tuple[str, ...]
+    qpos: np.ndarray
+    dofs: np.ndarray
+    actuators: np.ndarray
+    q_ref: np.ndarray
+    tau_ff: np.ndarray
+    limits: np.ndarray
+    palm_body: int
+    object_body: int
+    object_geom: int
+    tip_bodies: list[int]
+
+    def palm_pose(self) -> pin.SE3:
+        """The object's pose in the palm frame, now."""
+        d, palm, body = self.d, self.palm_body, self.object_body
+        wMp = pin.SE3(d.xmat[palm].reshape(3, 3).copy(), d.xpos[palm].copy())
+        wMo = pin.SE3(d.xmat[body].reshape(3, 3).copy(), d.xpos[body].copy())
+        return wMp.actInv(wMo)
+
+
+def _build(
+    mujoco: Any, robot: SimRobot, budget: TorqueBudget, obj: RigidObject | None, s: _Settings
+) -> _Model:
+    """The robot and the object in MuJoCo at the budget's q, the torques applied."""
+    model = robot.model
+    spec = robot_spec(robot, budget.q, s.friction, s.kp, s.kd)
+    wMb, shape = _object_geometry(budget, obj)
+    add_object(spec, wMb, shape, pin.SE3.Identity(), budget.options.object_mass, s.friction)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    names = tuple(model.names[j] for j in range(1, model.njoints))
+    qpos = np.array([m.joint(n).qposadr[0] for n in names])
+    actuators = np.array([m.actuator(n).id for n in names])
+    iq = np.array([model.joints[j].idx_q for j in range(1, model.njoints)])
+    iv = np.array([model.joints[j].idx_v for j in range(1, model.njoints)])
+    d.qpos[qpos] = budget.q[iq]
+    d.ctrl[actuators] = budget.tau[iv]
+    mujoco.mj_forward(m, d)
+    tip_joints = [model.frames[c.frame_id].parentJoint for c in budget.held.contacts]
+    palm = hand_joint(model, [c.frame_id for c in budget.held.contacts])
+    return _Model(
+        m=m,
+        d=d,
+        names=names,
+        qpos=qpos,
+        dofs=np.array([m.joint(n).dofadr[0] for n in names]),
+        actuators=actuators,
+        q_ref=budget.q[iq],
+        tau_ff=budget.tau[iv],
+        limits=np.asarray(robot.effort_limits, dtype=float)[iv],
+        palm_body=m.body(model.names[palm]).id if palm > 0 else 0,
+        object_body=m.body("object").id,
+        object_geom=m.geom("object").id,
+        tip_bodies=[m.body(model.names[j]).id if j > 0 else 0 for j in tip_joints],
+    )
+
+
+@dataclass(frozen=True)
+class _Run:
+    """What the run recorded: sample times, drifts, feedback peaks, saturations."""
+
+    times: np.ndarray
+    translation: np.ndarray
+    rotation: np.ndarray
+    feedback_peak: np.ndarray
+    saturated: np.ndarray
+
+
+def _simulate(mujoco: Any, sim: _Model, s: _Settings) -> _Run:
+    """Step for the duration (or until the object drops), sampling the drift."""
+    m, d = sim.m, sim.d
+    pMo_start = sim.palm_pose()
+    chunk = max(1, round(SAMPLE_PERIOD / TIMESTEP))
+    samples = max(1, round(s.duration / (chunk * TIMESTEP)))
+    times, drift_p, drift_r = [], [], []
+    feedback_peak = np.zeros(len(sim.names))
+    saturated = np.zeros(len(sim.names), dtype=bool)
+    for _ in range(samples):
+        mujoco.mj_step(m, d, nstep=chunk)
+        pMo = pMo_start.actInv(sim.palm_pose())
+        times.append(d.time)
+        drift_p.append(float(np.linalg.norm(pMo.translation)))
+        drift_r.append(float(np.linalg.norm(pin.log3(pMo.rotation))))
+        feedback = s.kp * (sim.q_ref - d.qpos[sim.qpos]) - s.kd * d.qvel[sim.dofs]
+        feedback_peak = np.maximum(feedback_peak, np.abs(feedback))
+        saturated |= np.abs(d.actuator_force[sim.actuators]) >= sim.limits * SATURATED
+        if drift_p[-1] > DROP_DISTANCE:
+            break
+    return _Run(np.array(times), np.array(drift_p), np.array(drift_r), feedback_peak, saturated)
+
+
+def _contact_forces(mujoco: Any, sim: _Model) -> tuple[np.ndarray, float, bool]:
+    """The normal force on the object from each fingertip's body and from the others [N],
+    and whether anything touches it, at the end."""
+    m, d = sim.m, sim.d
+    normal_forces, other = np.zeros(len(sim.tip_bodies)), 0.0
+    wrench = np.zeros(6)
+    touching = False
+    for i in range(d.ncon):
+        c = d.contact[i]
+        if sim.object_geom not in (c.geom1, c.geom2):
+            continue
+        touching = True
+        other_geom = c.geom2 if c.geom1 == sim.object_geom else c.geom1
+        mujoco.mj_contactForce(m, d, i, wrench)
+        body = int(m.geom_bodyid[other_geom])
+        if body in sim.tip_bodies:
+            normal_forces[sim.tip_bodies.index(body)] += wrench[0]
+        else:
+            other += wrench[0]
+    return normal_forces, other, touching
+
+
+def _status(run: _Run, touching: bool, s: _Settings) -> HoldStatus:
+    if not touching or run.translation[-1] > DROP_DISTANCE:
+        return HoldStatus.DROPPED
+    held = np.max(run.translation) < s.translation_threshold
+    if held and np.max(run.rotation) < s.rotation_threshold:
+        return HoldStatus.HELD
+    return HoldStatus.SLIPPED
 
 
 def simulate_hold(
@@ -183,123 +369,50 @@ def simulate_hold(
 
     Raises:
         MissingDependencyError: ``mujoco`` is not installed.
-        InvalidValueError: bad durations, gains or thresholds; an unsupported
-            joint or shape; no object shape.
+        InvalidValueError: not a budget, a budget of another robot, bad durations,
+            gains or thresholds; an unsupported joint or shape; no object shape.
     """
     start = time.perf_counter()
+    s = _settings(
+        robot,
+        budget,
+        obj,
+        duration,
+        mu,
+        gamma,
+        (kp, kd),
+        (translation_threshold, rotation_threshold),
+    )
     mujoco = require_mujoco()
-    duration = _positive("duration", duration)
-    kp, kd = _positive("kp", kp), float(kd)
-    if not np.isfinite(kd) or kd < 0.0:
-        raise InvalidValueError("kd", kd, "a finite damping >= 0")
-    translation_threshold = _positive("translation_threshold", translation_threshold)
-    rotation_threshold = _positive("rotation_threshold", rotation_threshold)
-    contact = budget.forces.grasp.contacts[0]
-    mu = budget.mu if mu is None else _positive("mu", mu)  # the true friction, not mu / S
-    gamma = budget.gamma if gamma is None else float(gamma)
-    if not np.isfinite(gamma) or gamma < 0.0:
-        raise InvalidValueError("gamma", gamma, "a finite torsional friction >= 0 [m]")
-    friction = Friction(CONDIM[contact.model.value], mu, gamma)
-
-    model = robot.model
-    spec = robot_spec(robot, budget.q, friction, kp, kd)
-    wMb, shape = _object_geometry(budget, obj)
-    add_object(spec, wMb, shape, pin.SE3.Identity(), budget.object_mass, friction)
-    m = spec.compile()
-    d = mujoco.MjData(m)
-    names = [model.names[j] for j in range(1, model.njoints)]
-    qpos = np.array([m.joint(n).qposadr[0] for n in names])
-    dofs = np.array([m.joint(n).dofadr[0] for n in names])
-    actuators = np.array([m.actuator(n).id for n in names])
-    iq = np.array([model.joints[j].idx_q for j in range(1, model.njoints)])
-    iv = np.array([model.joints[j].idx_v for j in range(1, model.njoints)])
-    d.qpos[qpos] = budget.q[iq]
-    d.ctrl[actuators] = budget.tau[iv]
-    mujoco.mj_forward(m, d)
-
-    tip_joints = [model.frames[c.frame_id].parentJoint for c in budget.held.contacts]
-    palm = common_ancestor(model, tip_joints)
-    palm_body = m.body(model.names[palm]).id if palm > 0 else 0
-    object_body, object_geom = m.body("object").id, m.geom("object").id
-
-    def palm_pose() -> pin.SE3:
-        wMp = pin.SE3(d.xmat[palm_body].reshape(3, 3).copy(), d.xpos[palm_body].copy())
-        wMo = pin.SE3(d.xmat[object_body].reshape(3, 3).copy(), d.xpos[object_body].copy())
-        return wMp.actInv(wMo)
-
-    pMo_start = palm_pose()
-    limits = np.asarray(robot.effort_limits, dtype=float)[iv]
-    q_ref, tau_ff = budget.q[iq], budget.tau[iv]
+    sim = _build(mujoco, robot, budget, obj, s)
     build_time = time.perf_counter() - start
-
-    t = time.perf_counter()
-    chunk = max(1, round(SAMPLE_PERIOD / TIMESTEP))
-    samples = max(1, round(duration / (chunk * TIMESTEP)))
-    times, drift_p, drift_r = [], [], []
-    feedback_peak = np.zeros(len(names))
-    saturated = np.zeros(len(names), dtype=bool)
-    for _ in range(samples):
-        mujoco.mj_step(m, d, nstep=chunk)
-        pMo = pMo_start.actInv(palm_pose())
-        times.append(d.time)
-        drift_p.append(float(np.linalg.norm(pMo.translation)))
-        drift_r.append(float(np.linalg.norm(pin.log3(pMo.rotation))))
-        feedback = kp * (q_ref - d.qpos[qpos]) - kd * d.qvel[dofs]
-        feedback_peak = np.maximum(feedback_peak, np.abs(feedback))
-        saturated |= np.abs(d.actuator_force[actuators]) >= limits * (1.0 - 1e-9)
-        if drift_p[-1] > DROP_DISTANCE:
-            break
-    simulate_time = time.perf_counter() - t
-
-    tip_bodies = [m.body(model.names[j]).id if j > 0 else 0 for j in tip_joints]
-    normal_forces, other = np.zeros(len(tip_bodies)), 0.0
-    wrench = np.zeros(6)
-    touching = False
-    for i in range(d.ncon):
-        c = d.contact[i]
-        if object_geom not in (c.geom1, c.geom2):
-            continue
-        touching = True
-        other_geom = c.geom2 if c.geom1 == object_geom else c.geom1
-        mujoco.mj_contactForce(m, d, i, wrench)
-        body = int(m.geom_bodyid[other_geom])
-        if body in tip_bodies:
-            normal_forces[tip_bodies.index(body)] += wrench[0]
-        else:
-            other += wrench[0]
-    translation = np.array(drift_p)
-    rotation = np.array(drift_r)
-    if not touching or translation[-1] > DROP_DISTANCE:
-        status = HoldStatus.DROPPED
-    elif np.max(translation) < translation_threshold and np.max(rotation) < rotation_threshold:
-        status = HoldStatus.HELD
-    else:
-        status = HoldStatus.SLIPPED
-    normal_index = contact.model.normal_index
-    budget_normals = np.array([c.force[normal_index] for c in budget.contacts])
-    largest_ff = float(np.max(np.abs(tau_ff)))
-    joint_names = tuple(names)
+    run = _simulate(mujoco, sim, s)
+    simulate_time = time.perf_counter() - start - build_time
+    normal_forces, other, touching = _contact_forces(mujoco, sim)
+    normal_index = budget.options.model.normal_index
+    largest_ff = float(np.max(np.abs(sim.tau_ff)))
+    freeze(run.times, run.translation, run.rotation, run.feedback_peak, normal_forces)
     return HoldResult(
-        status=status,
-        times=read_only(np.array(times)),
-        translation_drift=read_only(translation),
-        rotation_drift=read_only(rotation),
-        translation_threshold=translation_threshold,
-        rotation_threshold=rotation_threshold,
-        feedback_ratio=float(np.max(feedback_peak)) / largest_ff if largest_ff > 0 else np.inf,
-        feedback_peak=read_only(feedback_peak),
-        saturated_joints=tuple(n for n, s in zip(joint_names, saturated) if s),
+        status=_status(run, touching, s),
+        times=run.times,
+        translation_drift=run.translation,
+        rotation_drift=run.rotation,
+        translation_threshold=s.translation_threshold,
+        rotation_threshold=s.rotation_threshold,
+        feedback_ratio=float(np.max(run.feedback_peak)) / largest_ff if largest_ff > 0 else np.inf,
+        feedback_peak=run.feedback_peak,
+        saturated_joints=tuple(n for n, b in zip(sim.names, run.saturated) if b),
         contact_names=tuple(c.name for c in budget.contacts),
-        normal_forces=read_only(normal_forces),
-        budget_normal_forces=read_only(budget_normals),
+        normal_forces=normal_forces,
+        budget_normal_forces=read_only([c.force[normal_index] for c in budget.contacts]),
         other_normal_force=float(other),
-        mu=mu,
-        gamma=gamma,
-        condim=friction.condim,
-        kp=kp,
-        kd=kd,
+        mu=s.friction.mu,
+        gamma=s.friction.gamma,
+        condim=s.friction.condim,
+        kp=s.kp,
+        kd=s.kd,
         timestep=TIMESTEP,
-        simulated_time=float(d.time),
+        simulated_time=float(sim.d.time),
         wall_times={
             "build": build_time,
             "simulate": simulate_time,

@@ -32,7 +32,6 @@ softness would replace by a slow creep.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Sequence
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any, Protocol
@@ -264,19 +263,3 @@ def add_object(
     geom.mass = max(float(mass), MIN_MASS)
     _set_contact(geom, friction, contype=1, conaffinity=1)
     return body
-
-
-def common_ancestor(model: pin.Model, joints: Sequence[int]) -> int:
-    """The deepest joint that every joint of ``joints`` hangs from (or is); 0 = the world."""
-    chains = []
-    for j in joints:
-        chain = [j]
-        while chain[-1] != 0:
-            chain.append(model.parents[chain[-1]])
-        chains.append(chain[::-1])
-    ancestor = 0
-    for level in zip(*chains):
-        if len(set(level)) != 1:
-            break
-        ancestor = level[0]
-    return ancestor

@@ -1,0 +1,90 @@
+"""``statics sweep``: budgets along a trajectory or over the workspace, a CSV and a plot."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import time
+
+import numpy as np
+
+import robots
+from statics.cli.common import EXIT_DOES_NOT_HOLD, EXIT_HOLDS, EXIT_UNDECIDED, dask_client
+from statics.cli.parser import budget_options
+from statics.manipulator.budget import BudgetStatus
+from statics.manipulator.sweep import BUDGET_STATUSES, Sweep, sweep
+from statics.manipulator.torques import hand_joint
+from statics.manipulator.trajectory import read_trajectory, write_result_csv
+from statics.manipulator.workspace import arm_joints, sample_configurations
+from statics.pictures.plots import trajectory_plot, workspace_plot
+
+
+def _configurations(
+    args: argparse.Namespace, assembly: robots.Assembly
+) -> tuple[np.ndarray, np.ndarray | None, tuple[str, ...]]:
+    """The configurations of ``--q-file`` or ``--samples``, their times (or None) and the
+    joints they set."""
+    model = assembly.model
+    if args.q_file is not None:
+        trajectory = read_trajectory(args.q_file, model, assembly.q_grasp)
+        count, set_ = len(trajectory.Q), len(trajectory.joints)
+        print(f"{args.q_file}: {count} configurations, {set_} joints set")
+        return trajectory.Q, trajectory.time, trajectory.joints
+    tips = [tip.frame_id for tip in assembly.fingertips]
+    joints = tuple(args.joints or arm_joints(model, hand_joint(model, tips)))
+    samples = sample_configurations(
+        model, assembly.collision_model, assembly.q_grasp, joints, args.samples, args.seed
+    )
+    print(
+        f"{len(samples.Q)} configurations of {', '.join(joints)} (seed {args.seed}), "
+        f"{samples.in_collision} of {samples.drawn} draws in self-collision left out"
+    )
+    return samples.Q, None, joints
+
+
+def _summary(result: Sweep, elapsed: float, time_s: np.ndarray | None) -> None:
+    def at(i: int) -> str:
+        return f"configuration {i}" if time_s is None else f"t = {time_s[i]:g} s"
+
+    i, j = result.worst
+    print(f"{len(result)} configurations in {elapsed:.2f} s ({len(result) / elapsed:.0f}/s)")
+    print(f"holds at {int(result.ok.sum())} of {len(result)}")
+    print(
+        f"worst point: {at(i)}, joint {result.joint_names[j]}, "
+        f"utilisation {result.utilisation[i, j]:.3f}"
+    )
+    capacities = result.capacity if result.capacity is not None else np.zeros(len(result))
+    k = int(np.argmin(capacities))
+    capacity = result[k].capacity
+    binding = "" if capacity is None else f" ({capacity.binding})"
+    print(f"smallest capacity: {capacities[k]:.4g} kg at {at(k)}{binding}")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Sweep the configurations, print a summary, write the CSV and the plot."""
+    assembly = robots.load(args.robot)
+    options = budget_options(args, assembly)
+    Q, time_s, joints = _configurations(args, assembly)
+    start = time.perf_counter()
+    with dask_client(args) as client:
+        result = sweep(
+            assembly,
+            Q,
+            options=options,
+            replace_each=args.replace_each,
+            chunk_size=args.chunk_size,
+            progress=not args.no_progress,
+            client=client,
+            recipe=functools.partial(robots.load, args.robot),
+        )
+    _summary(result, time.perf_counter() - start, time_s)
+    if args.out is not None:
+        print(f"Wrote {write_result_csv(args.out, result, time_s, Q, joints, assembly.model)}")
+    if args.plot is not None:
+        if args.q_file is not None:
+            print(f"Wrote {trajectory_plot(result, args.plot, time_s)}")
+        else:
+            print(f"Wrote {workspace_plot(result, args.plot)}")
+    if np.any(result.status == BUDGET_STATUSES.index(BudgetStatus.SOLVER_FAILED)):
+        return EXIT_UNDECIDED
+    return EXIT_HOLDS if result.ok.all() else EXIT_DOES_NOT_HOLD

@@ -1,0 +1,237 @@
+"""The budget's contact forces for each objective (step 5 of :mod:`.steps`).
+
+The forces ``f`` hold ``G f = -w_ext`` in the design cones (``H f <= 0``) with every
+normal force at least ``f_min``; the objective picks them:
+
+- ``min_norm``: ``min ||f||^2`` (a QP), ignoring the joints;
+- ``torque_aware``: the smallest largest joint utilisation
+  ``u* = min max_j |tau_j| / limit_j`` (an LP), then among the forces with
+  ``|tau_j| <= (u* + TORQUE_AWARE_SLACK) limit_j`` the min-norm ones (a second QP),
+  so that the answer is unique;
+- ``max_margin``: ``max t`` such that every ``f_i - t e_n`` lies in its design cone
+  (``t`` [N] is the smallest normal-force slack), with ``|tau_j| <= limit_j`` and
+  ``f_n <= MAX_MARGIN_NORMAL_FORCE`` (the bound that keeps the LP bounded where the
+  joints do not); when no forces meet every limit, the limits are scaled by the
+  torque-aware ``u*``.
+
+A failed solve is a failure status, never replaced by other forces
+(:mod:`statics.solvers.result`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from statics.analysis.forces import ContactForces, ContactForceSolver, ForceStatus, failure_status
+from statics.manipulator.budget.options import BudgetObjective, BudgetOptions
+from statics.manipulator.budget.steps import Design
+from statics.model.grasp import Grasp
+from statics.solvers import PiqpProblem, Solution, SolverStatus
+
+#: Utilisation added to the torque-aware LP optimum when choosing the min-norm forces among them.
+TORQUE_AWARE_SLACK = 1e-7
+#: Upper bound on each normal force of the max-margin forces [N].
+MAX_MARGIN_NORMAL_FORCE = 1e3
+#: Forces closer than this (times max(1, |f|)) [N] count as the min-norm forces.
+SAME_FORCES_TOLERANCE = 1e-6
+#: Largest entry difference between two grasp maps [m or 1] for which one force problem serves both.
+SAME_GRASP_TOLERANCE = 1e-12
+
+
+def lp(
+    d: Design,
+    w_fixed: np.ndarray,
+    *,
+    y_equality: np.ndarray,
+    y_rows: np.ndarray,
+    scale: float,
+    maximise: bool,
+    y_bounds: tuple[float, float],
+    f_max: float = np.inf,
+    name: str,
+) -> PiqpProblem:
+    """LP over ``x = (f, y)``: ``min -+y`` s.t. ``G f + y y_equality = -w_fixed``,
+    ``[H; T; -T] f + y y_rows <= [0; scale lim - g; scale lim + g]``, the normal-force
+    bounds and ``y_bounds``."""
+    m = d.m
+    G_in, h = d.joint_rows(y_rows, scale)
+    f_lower, f_upper = d.bounds(f_max)
+    c = np.zeros(m + 1)
+    c[m] = -1.0 if maximise else 1.0
+    return PiqpProblem(
+        np.zeros((m + 1, m + 1)),
+        c,
+        np.hstack([d.G, y_equality[:, None]]),
+        -w_fixed,
+        G_in,
+        h,
+        np.append(f_lower, y_bounds[0]),
+        np.append(f_upper, y_bounds[1]),
+        name=name,
+    )
+
+
+def utilisation_lp(d: Design, w_ext: np.ndarray) -> Solution:
+    """``min y`` s.t. equilibrium, design cones, ``|g + T f| <= y limits``: the
+    smallest achievable largest utilisation ``u*``."""
+    y_rows = np.r_[np.zeros(d.H.shape[0]), -d.limits]
+    return lp(
+        d,
+        w_ext,
+        y_equality=np.zeros(6),
+        y_rows=y_rows,
+        scale=0.0,
+        maximise=False,
+        y_bounds=(0.0, np.inf),
+        name="torque-aware utilisation",
+    ).solve()
+
+
+def min_norm_within(d: Design, w_ext: np.ndarray, utilisation: float) -> Solution:
+    """Min-norm forces with ``|g + T f| <= utilisation limits`` (and cones, equilibrium)."""
+    G_in, h = d.joint_rows(None, utilisation)
+    return PiqpProblem(
+        np.eye(d.m),
+        np.zeros(d.m),
+        d.G,
+        -w_ext,
+        G_in,
+        h,
+        *d.bounds(),
+        name="torque-aware forces",
+    ).solve()
+
+
+def max_margin(d: Design, w_ext: np.ndarray) -> Solution:
+    """``max t`` with every ``f_i - t e_n`` in its design cone, within the limits.
+
+    When no forces meet every limit, the limits are scaled by the torque-aware
+    ``u*`` (the same problem re-solved with ``update``).
+    """
+    e_n = np.zeros(d.m)
+    e_n[d.normal] = 1.0
+    y_rows = np.r_[-d.H @ e_n, np.zeros(d.T.shape[0])]
+    problem = lp(
+        d,
+        w_ext,
+        y_equality=np.zeros(6),
+        y_rows=y_rows,
+        scale=1.0,
+        maximise=True,
+        y_bounds=(0.0, np.inf),  # t >= 0: the forces themselves lie in the cones
+        f_max=MAX_MARGIN_NORMAL_FORCE,
+        name="max-margin forces",
+    )
+    solution = problem.solve()
+    if solution.status is not SolverStatus.INFEASIBLE:
+        return solution
+    utilisation = utilisation_lp(d, w_ext)
+    if not utilisation:
+        return utilisation
+    problem.update(h=d.joint_h(float(utilisation.x[-1]) + TORQUE_AWARE_SLACK))
+    return problem.solve()
+
+
+@dataclass(frozen=True)
+class Forces:
+    """The forces of the objective, and the min-norm forces they are compared with."""
+
+    chosen: ContactForces
+    min_norm: ContactForces
+
+    @property
+    def same_as_min_norm(self) -> bool:
+        """Whether the two are equal to :data:`SAME_FORCES_TOLERANCE` (relative to max(1 N, f))."""
+        a, b = self.chosen.forces, self.min_norm.forces
+        scale = max(1.0, float(np.max(np.abs(b))))
+        return bool(np.max(np.abs(a - b)) <= SAME_FORCES_TOLERANCE * scale)
+
+
+class ForceProblems:
+    """The min-norm contact-force problem kept from one configuration to the next (a
+    sweep): while the grasp map stays the same (to :data:`SAME_GRASP_TOLERANCE`; the
+    object is fixed in the hand), each wrench is re-solved with PIQP's ``update``.
+
+    The torque-aware and max-margin LPs are set up at every configuration: their
+    matrices hold ``T(q)``, and their optimal forces are not unique, so only the same
+    setup reproduces the one-configuration budget's forces to 1e-9. (The capacity LPs
+    are certified vertices, unique optima: :mod:`.capacity`.)
+    """
+
+    def __init__(self) -> None:
+        self._solver: ContactForceSolver | None = None
+
+    def force_solver(self, grasp: Grasp, options: BudgetOptions) -> ContactForceSolver:
+        """The kept solver if it fits ``grasp`` and the options, else a new one."""
+        f_min = options.min_normal_force
+        bounds = None if f_min == 0.0 else (f_min, np.inf)  # None: the solver's own f_n >= 0
+        solver = self._solver
+        if (
+            solver is None
+            or solver.approximation is not options.cone
+            or solver.edges != options.edges
+            or solver.normal_bounds[0, 0] != f_min
+            or not same_grasp(solver.grasp, grasp)
+        ):
+            solver = ContactForceSolver(
+                grasp, cone=options.cone, edges=options.edges, normal_bounds=bounds
+            )
+            self._solver = solver
+        return solver
+
+
+def same_grasp(a: Grasp, b: Grasp) -> bool:
+    """Same contacts (models, friction) and grasp maps equal to :data:`SAME_GRASP_TOLERANCE`."""
+    if a is b:
+        return True
+    same_contacts = len(a) == len(b) and all(
+        (x.model, x.mu, x.gamma) == (y.model, y.mu, y.gamma) for x, y in zip(a.contacts, b.contacts)
+    )
+    return same_contacts and bool(
+        np.max(np.abs(a.grasp_map() - b.grasp_map())) <= SAME_GRASP_TOLERANCE
+    )
+
+
+def forces(
+    grasp: Grasp,
+    d: Design,
+    w_ext: np.ndarray,
+    options: BudgetOptions,
+    problems: ForceProblems | None = None,
+) -> Forces:
+    """Min-norm forces (the exact optimum of PIQP's active set where that certifies it,
+    as in a sweep); for the other objectives, then theirs. ``problems`` keeps the
+    min-norm problem from one configuration to the next; the default is a new one."""
+    start = time.perf_counter()
+    problems = ForceProblems() if problems is None else problems
+    min_norm = problems.force_solver(grasp, options).solve(w_ext, polish=True)
+    if options.objective is BudgetObjective.MIN_NORM or not min_norm:
+        return Forces(min_norm, min_norm)
+    iterations = min_norm.iterations
+    if options.objective is BudgetObjective.TORQUE_AWARE:
+        u = utilisation_lp(d, w_ext)
+        solution = min_norm_within(d, w_ext, float(u.x[-1]) + TORQUE_AWARE_SLACK) if u else u
+        iterations += u.iterations + (solution.iterations if u else 0)
+        margin = -float(np.max(d.H @ solution.x[: d.m]))
+    else:
+        solution = max_margin(d, w_ext)
+        iterations += solution.iterations
+        margin = float(solution.x[-1])
+    f = solution.x[: d.m]
+    chosen = ContactForces(
+        status=ForceStatus.OPTIMAL if solution else failure_status(solution.status),
+        forces=f,
+        w_ext=w_ext,
+        residual_wrench=d.G @ f + w_ext,
+        margin=margin,
+        objective=options.objective,
+        approximation=options.cone,
+        edges=options.edges,
+        solve_time=time.perf_counter() - start,
+        iterations=iterations,
+        grasp=grasp,
+    )
+    return Forces(chosen, min_norm)
