@@ -6,7 +6,6 @@ import signal
 import subprocess
 import sys
 
-import meshcat
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -19,10 +18,10 @@ from robots.closing import close_hand
 from statics.cli.main import main
 from statics.manipulator.geometry import RigidObject
 from statics.pictures.scenes import EXTERNAL_FORCE_COLOR, budget_scene, grasp_scene
-from statics.pictures.viz import Scene, screenshot, utilisation_color
+from statics.pictures.viz import Scene, live_viewer, screenshot, utilisation_color
 
 RENDER_LIMIT_S = 60.0
-LABEL_RGB = (255, 250, 205)  # the labels' background (viz._OVERLAY_CSS)
+LABEL_RGB = (255, 250, 205)  # the labels' background (the page's overlay CSS)
 WHITE = 0.99
 
 
@@ -162,10 +161,8 @@ def test_default_job_shows_arrows_cones_labels_and_legend(default_budget, screen
 @pytest.fixture
 def meshcat_server():
     """A real meshcat server on free local ports, stopped after the test."""
-    viewer = meshcat.Visualizer()
-    yield viewer
-    viewer.window.server_proc.terminate()
-    viewer.window.server_proc.wait()
+    with live_viewer() as viewer:
+        yield viewer
 
 
 def test_live_viewer_update_moves_the_robot_without_resending_meshes(
@@ -215,6 +212,9 @@ def test_link_contacts_are_drawn_as_warnings(assemblies):
     text = scene.to_html()
     assert all(f"{link}: touches, not in budget" in text for link in links)
     assert 'class="label warning"' in text
+    scene.update(budget)  # the same budget without link contacts: the warnings go
+    assert 'class="label warning"' not in scene.to_html()
+    assert "link" not in scene.window.tree["meshcat"]["markers"]
 
 
 @pytest.mark.parametrize("name", robots.available())

@@ -1,5 +1,6 @@
 """Meshcat grasp pictures: scene commands, self-contained HTML, headless rendering."""
 
+import importlib
 import re
 
 import example_robot_data
@@ -20,12 +21,15 @@ from statics.exceptions import (
     ShapeError,
     UnknownNameError,
 )
+from statics.pictures import viz
 from statics.pictures.meshes import shaded_mesh
 from statics.pictures.viz import (
+    GROUPS,
     NEUTRAL_BELOW,
     NEUTRAL_COLOR,
     InProcessWindow,
     Scene,
+    live_viewer,
     screenshot,
     utilisation_color,
 )
@@ -126,8 +130,7 @@ def test_in_process_html_equals_meshcat_server_html():
     """The same commands give the page meshcat's own server gives, byte for byte."""
     box = mg.Mesh(mg.Box([0.1, 0.2, 0.3]), mg.MeshPhongMaterial(color=0xFF0000))
     ball = mg.Mesh(mg.Sphere(0.1), mg.MeshPhongMaterial(color=0x00FF00, opacity=0.5))
-    server = meshcat.Visualizer()
-    try:
+    with live_viewer() as server:
         local = meshcat.Visualizer(window=InProcessWindow())
         for vis in (server, local):
             vis["a/box"].set_object(box)
@@ -138,11 +141,31 @@ def test_in_process_html_equals_meshcat_server_html():
             vis["/Grid"].set_property("visible", False)
         html = local.static_html()
         assert html == server.static_html()
-    finally:
-        server.window.server_proc.kill()
-        server.window.server_proc.wait()
     # box: object, property and transform; ball deleted; grid: property.
     assert html.count('fetch("data:application/octet-binary;base64,') == 4
+
+
+def test_live_viewer_stops_its_server_even_when_the_block_raises():
+    with pytest.raises(RuntimeError, match="inside the block"):
+        with live_viewer() as viewer:
+            process = viewer.window.server_proc
+            assert viewer.url().startswith("http://127.0.0.1:")
+            assert process.poll() is None  # running
+            raise RuntimeError("inside the block")
+    assert process.poll() is not None  # stopped and reaped
+
+
+def test_viz_re_exports_each_name_from_the_module_of_its_concept():
+    homes = {
+        "colors": ["Color", "NEUTRAL_BELOW", "NEUTRAL_COLOR", "utilisation_color"],
+        "scene": ["CAMERA_FOV_DEG", "GROUPS", "Scene"],
+        "screenshot": ["screenshot"],
+        "window": ["InProcessWindow", "live_viewer"],
+    }
+    assert sorted(viz.__all__) == sorted(name for names in homes.values() for name in names)
+    for home, names in homes.items():
+        module = importlib.import_module(f"statics.pictures.{home}")
+        assert all(getattr(viz, name) is getattr(module, name) for name in names), home
 
 
 def test_friction_cone_opens_into_the_object_along_contact_z():
@@ -190,6 +213,46 @@ def test_force_and_torque_arrows_end_where_they_should():
         np.testing.assert_allclose(tail, origin, atol=1e-12)
     scene.add_force_arrow("f", origin, np.zeros(3), scale)  # redrawn as nothing
     assert not find_node(scene.window.tree, ["meshcat", "forces", "f"])
+
+
+def test_clear_deletes_groups_with_their_labels_and_framing():
+    centre = np.array([0.5, 0.0, 0.2])
+    scene = Scene()
+    scene.add_object("box", "box", pin.SE3(np.eye(3), centre), [0.1] * 3)
+    box_points = scene.drawn_points.copy()  # its bounding sphere's six poles
+    np.testing.assert_allclose(np.linalg.norm(box_points - centre, axis=1), 0.05 * np.sqrt(3))
+    scene.add_force_arrow("f", [2.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.1)
+    scene.add_force_arrow("f", [1.0, 1.0, 1.0], [0.0, 0.0, 1.0], 0.1)  # redrawn: replaces
+    scene.add_label("f", [1.0, 1.0, 1.2], "force")
+    np.testing.assert_allclose(
+        scene.drawn_points, [*box_points, [1.0, 1.0, 1.0], [1.0, 1.0, 1.1], [1.0, 1.0, 1.2]]
+    )
+    with pytest.raises(ValueError, match="read-only"):
+        scene.drawn_points[0, 0] = 0.0
+    with pytest.raises(UnknownNameError, match="forces"):
+        scene.clear("labels", "force")  # checked first: nothing deleted
+    assert 'data-node="f"' in scene.to_html()
+    scene.clear("forces", "labels")
+    tree = scene.window.tree["meshcat"]
+    assert "forces" not in tree and "labels" not in tree and "box" in tree["objects"]
+    np.testing.assert_allclose(scene.drawn_points, box_points)
+    assert "data-node=" not in scene.to_html()
+    np.testing.assert_allclose(transform(scene, "/meshcat")[:3, 3], -centre)  # the box alone
+    assert set(GROUPS) >= {"objects", "forces", "labels"}
+
+
+def test_colours_and_opacities_are_checked():
+    scene = Scene()
+    with pytest.raises(InvalidValueError, match="color"):
+        scene.set_legend([("too bright", (0.0, 2.0, 0.0))])
+    with pytest.raises(InvalidValueError, match="opacity"):
+        scene.add_object("o", "sphere", pin.SE3.Identity(), 0.1, opacity=0.0)
+    with pytest.raises(InvalidValueError, match="background"):
+        Scene(background=(1.0, 1.0, -0.1))
+    scene.set_legend([("grey", NEUTRAL_COLOR), ("css", "red")], "<title>", ["a < b"])
+    text = scene.to_html()
+    assert "background:#b8babf" in text and "background:red" in text  # NEUTRAL_COLOR, CSS
+    assert "<b>&lt;title&gt;</b>" in text and "a &lt; b" in text
 
 
 def test_link_colors_replace_the_mesh_materials(panda):

@@ -33,7 +33,8 @@ from statics.analysis.forces import ContactForces
 from statics.choices import Choice
 from statics.manipulator.budget import TorqueBudget
 from statics.manipulator.geometry import DetectedContact, RigidObject, ShapeKind
-from statics.pictures.viz import NEUTRAL_BELOW, NEUTRAL_COLOR, Scene, utilisation_color
+from statics.pictures.colors import NEUTRAL_BELOW, NEUTRAL_COLOR, utilisation_color
+from statics.pictures.scene import Scene
 
 EXTERNAL_FORCE_COLOR = (0.9, 0.0, 0.6)  # magenta: off the grey-amber-red scale
 EXTERNAL_TORQUE_COLOR = (0.55, 0.1, 0.9)
@@ -104,8 +105,7 @@ class _GraspDrawing:
         ``utilisation``: the friction use printed per contact (default the forces' own,
         against the cones drawn; a budget passes its use against the true mu).
         """
-        for group in ("frames", "cones", "forces", "torques", "markers", "labels"):
-            self.scene.viewer[group].delete()
+        self.scene.clear("frames", "cones", "forces", "torques", "markers", "labels")
         self.scene.add_object("object", self.shape, wMo, size=self.size)
         grasp = forces.grasp
         forces_w = np.array(
@@ -281,7 +281,7 @@ class BudgetScene(Scene):
         self.add_robot(model, visual, budget.q, self._link_colors(budget), packed=not full_meshes)
         self._drawing = _GraspDrawing(self, *_object_shape(budget.held, obj))
         self.update(budget, link_contacts)
-        grasp_points = np.array(self._points)
+        grasp_points = self.drawn_points
         if camera is Camera.HAND:
             points = np.vstack([grasp_points, self.robot_bounds(self.hand)])
         elif camera is Camera.ROBOT:
@@ -305,7 +305,6 @@ class BudgetScene(Scene):
         ``ContactDetection``'s ``link_contacts``), drawn as warnings.
         """
         self.move_robot(budget.q, self._link_colors(budget))
-        self._points = []
         uses = [c.friction_utilisation for c in budget.contacts]  # against the true mu
         scale = self._drawing.draw(budget.held.wMo, budget.forces, budget.w_ext, uses)
         for c in link_contacts:
