@@ -20,7 +20,7 @@ GraspIt's auto-grasp, in two phases:
 
 The fingers move independently (finger-finger collisions are not checked);
 the closed configuration is ``q_open + sum_k s_k u_k``, and the contacts are
-:func:`statics.manipulator.geometry.detect_contacts` at it. Fingers only
+:func:`statics.geometry.detect_contacts` at it. Fingers only
 close (``s >= 0``): an inside grasp, fingers opening inside a ring, is not
 searched for here, though its contacts are analysed like any others (in
 force closure when they spread apart, :func:`statics.two_soft_finger_closure`).
@@ -40,7 +40,7 @@ import pinocchio as pin
 from robots.assembly import Assembly
 from robots.fingertips import Fingertip
 from statics.exceptions import InvalidValueError
-from statics.manipulator.geometry import (
+from statics.geometry import (
     DEFAULT_TOLERANCE,
     ContactDetection,
     RigidObject,
@@ -102,7 +102,7 @@ class HandClosing:
         q: (nq,) closed configuration.
         q_open: (nq,) where the fingers started.
         fingers: one :class:`FingerClosing` per fingertip closed.
-        detection: the contacts at ``q`` (:func:`statics.manipulator.geometry.detect_contacts`).
+        detection: the contacts at ``q`` (:func:`statics.geometry.detect_contacts`).
         time: wall time of the closing and the detection [s].
     """
 

@@ -55,16 +55,7 @@ from statics.exceptions import (
     StaticsError,
     UnknownNameError,
 )
-from statics.manipulator.budget import (
-    BudgetContact,
-    BudgetObjective,
-    BudgetStatus,
-    Capacity,
-    CapacityStatus,
-    TorqueBudget,
-    torque_budget,
-)
-from statics.manipulator.geometry import (
+from statics.geometry import (
     DEFAULT_TOLERANCE,
     ContactDetection,
     ContactStatus,
@@ -74,6 +65,15 @@ from statics.manipulator.geometry import (
     RigidObject,
     ShapeKind,
     detect_contacts,
+)
+from statics.manipulator.budget import (
+    BudgetContact,
+    BudgetObjective,
+    BudgetStatus,
+    Capacity,
+    CapacityStatus,
+    TorqueBudget,
+    torque_budget,
 )
 from statics.manipulator.sweep import Sweep, SweepPoint, sweep
 from statics.manipulator.torques import JointTorques, contact_jacobians, joint_torques, torque_map

@@ -8,8 +8,8 @@ import pytest
 from robots.closing import ClosingStatus, FingerStatus, close_hand, travel_limit
 from statics.cli.main import main
 from statics.exceptions import InvalidValueError, ShapeError, UnknownNameError
+from statics.geometry import DEFAULT_TOLERANCE, DetectionStatus, RigidObject
 from statics.manipulator.budget import BudgetStatus, torque_budget
-from statics.manipulator.geometry import DEFAULT_TOLERANCE, DetectionStatus, RigidObject
 
 TOL = DEFAULT_TOLERANCE
 

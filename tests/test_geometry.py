@@ -8,9 +8,7 @@ import pytest
 import robots
 import statics
 from statics.exceptions import InvalidValueError, MeshError, ShapeError, UnknownNameError
-from statics.manipulator.budget import torque_budget
-from statics.manipulator.geometry import (
-    DEFAULT_DENSITY,
+from statics.geometry import (
     DEFAULT_TOLERANCE,
     ContactStatus,
     DetectionStatus,
@@ -18,6 +16,8 @@ from statics.manipulator.geometry import (
     ShapeKind,
     detect_contacts,
 )
+from statics.geometry.objects import DEFAULT_DENSITY
+from statics.manipulator.budget import torque_budget
 from statics.model.contacts import tangent_frames
 from statics.types import FingerContact, HeldObject
 

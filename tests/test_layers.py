@@ -5,8 +5,8 @@ Every module of ``statics`` and ``robots`` is parsed with :mod:`ast`; each
 ``TYPE_CHECKING`` blocks, absolute or relative) becomes an edge of the import
 graph among the project's modules. Layers, bottom to top:
 
-    leaves (exceptions, choices, validation, types, scratch) < model < solvers < analysis
-    < distributed (chunks, Dask) < manipulator
+    leaves (exceptions, choices, validation, types, scratch) < model < geometry (coal)
+    < solvers < analysis < distributed (chunks, Dask) < manipulator
     < pictures, sim < the ``statics`` package itself < robots < cli
 
 A module may import its own layer or a lower one, never a higher one.
@@ -47,6 +47,7 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
         ),
     ),
     ("model", frozenset({"statics.model"})),
+    ("geometry", frozenset({"statics.geometry"})),
     ("solvers", frozenset({"statics.solvers"})),
     ("analysis", frozenset({"statics.analysis"})),
     ("distributed", frozenset({"statics.distributed"})),
@@ -184,6 +185,7 @@ def graph() -> dict[str, set[str]]:
 def test_the_graph_sees_every_module_and_known_edges(graph: dict[str, set[str]]) -> None:
     assert {"statics", "statics.model.grasp", "statics.cli.main", "robots.assembly"} <= set(graph)
     assert "statics.model.contacts" in graph["statics.model.grasp"]
+    assert "statics.model.contacts" in graph["statics.geometry.detection"]
     assert "statics.exceptions" in graph["robots"]
     assert "robots" in graph["statics.cli.main"]
 

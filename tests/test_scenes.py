@@ -17,7 +17,7 @@ import robots
 import statics
 from robots.closing import close_hand
 from statics.cli.main import main
-from statics.manipulator.geometry import RigidObject
+from statics.geometry import RigidObject
 from statics.pictures.scenes import EXTERNAL_FORCE_COLOR, budget_scene, grasp_scene
 from statics.pictures.viz import Scene, screenshot, utilisation_color
 

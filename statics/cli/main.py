@@ -35,6 +35,7 @@ from statics.cli.report import (
     format_robot,
 )
 from statics.exceptions import InvalidValueError, StaticsError
+from statics.geometry import DetectionStatus, RigidObject
 from statics.limits import MAX_LOAD
 from statics.manipulator.budget import (
     DEFAULT_SAFETY_FACTOR,
@@ -43,7 +44,6 @@ from statics.manipulator.budget import (
     TorqueBudget,
     torque_budget,
 )
-from statics.manipulator.geometry import DetectionStatus, RigidObject
 from statics.manipulator.sweep import SWEEP_CHUNK_SIZE
 from statics.model.contacts import ContactModel
 from statics.model.grasp import box_grasp

@@ -31,8 +31,8 @@ import pinocchio as pin
 
 from statics.analysis.forces import ContactForces
 from statics.choices import Choice
+from statics.geometry import DetectedContact, RigidObject, ShapeKind
 from statics.manipulator.budget import TorqueBudget
-from statics.manipulator.geometry import DetectedContact, RigidObject, ShapeKind
 from statics.pictures.viz import NEUTRAL_BELOW, NEUTRAL_COLOR, Scene, utilisation_color
 
 EXTERNAL_FORCE_COLOR = (0.9, 0.0, 0.6)  # magenta: off the grey-amber-red scale

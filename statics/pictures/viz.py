@@ -47,7 +47,7 @@ from statics.exceptions import (
     RenderError,
     UnknownNameError,
 )
-from statics.manipulator.geometry import read_mesh_vertices
+from statics.geometry import read_mesh_vertices
 from statics.pictures.meshes import ShadedMeshGeometry, shaded_mesh
 from statics.validation import as_array, as_int, as_se3, input_file, output_path, write_atomic
 

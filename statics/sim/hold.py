@@ -33,8 +33,8 @@ import numpy as np
 import pinocchio as pin
 
 from statics.exceptions import InvalidValueError
+from statics.geometry import RigidObject
 from statics.manipulator.budget import TorqueBudget
-from statics.manipulator.geometry import RigidObject
 from statics.sim.mujoco_model import (
     CONDIM,
     TIMESTEP,

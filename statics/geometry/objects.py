@@ -1,28 +1,17 @@
-"""Objects with coal geometry, and the contacts a robot's collision geometry makes with them.
+"""Rigid objects with coal geometry: shapes, mesh files, mass, and distances to them.
 
-Objects: a :class:`RigidObject` is a box, sphere, cylinder, capsule or convex
-hull (of a vertex array or of a mesh file), as a coal shape in its own frame
-s (primitives centred on s; a cylinder or capsule along s's z axis), placed
-at ``wMs``, with a mass and a centre of mass ``com`` (in s; the centroid
-unless given). Its object frame o, the one the statics uses, sits at the
-centre of mass with the axes of s: ``wMo = wMs * (I, com)``.
+A :class:`RigidObject` is a box, sphere, cylinder, capsule or convex hull (of
+a vertex array or of a mesh file), as a coal shape in its own frame s
+(primitives centred on s; a cylinder or capsule along s's z axis), placed at
+``wMs``, with a mass and a centre of mass ``com`` (in s; the centroid unless
+given). Its object frame o, the one the statics uses, sits at the centre of
+mass with the axes of s: ``wMo = wMs * (I, com)``.
 
-Contacts: for each collision geometry g of the robot at q, coal's signed
-distance to the object, ``d = min |x_g - x_o|`` when apart, minus the
-penetration depth when they overlap (GJK/EPA), with the witness points
-``p_g`` (on g) and ``p_o`` (on the object) and the unit normal ``n`` from g
-to the object (coal's "from o1 to o2"). The pair is a contact when
-``d <= tolerance``. Its contact frame c has z along ``n`` (the inward
-normal, into the object), x and y from :func:`statics.model.contacts.tangent_frames`,
-and its origin on the object surface: the centroid of coal's contact patch
-(the middle of the overlap of two flat faces, ``p_o`` on a curved surface),
-or ``p_o`` for a robot mesh. A geometry on the same rigid body (parent
-joint) as a fingertip frame belongs to that fingertip and its contact frame
-is fixed to the fingertip frame (``fMc``); any other geometry (palm,
-phalanges, arm links) gives a *link contact* fixed to its own parent frame.
-
-Distances between shapes (and the convex hulls) are exact to coal's GJK
-tolerance (1e-6 m). On robot meshes (BVH) coal works triangle by triangle: a
+Its queries against another coal geometry g at ``wMg`` are coal's: the
+signed distance with witness points and normal (:meth:`RigidObject.proximity`,
+a :class:`Proximity`), the collision test within a margin and the contact
+patch. Distances between shapes (and the convex hulls) are exact to coal's
+GJK tolerance (1e-6 m); on meshes (BVH) coal works triangle by triangle: a
 gap is exact, a penetration depth only approximate.
 """
 
@@ -30,9 +19,6 @@ from __future__ import annotations
 
 import enum
 import os
-import time
-import types
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -51,23 +37,17 @@ from statics.exceptions import (
     UnknownNameError,
 )
 from statics.limits import MAX_LENGTH, MAX_LOAD, MAX_MESH_VERTICES
-from statics.model.contacts import tangent_frames
-from statics.types import FingerContact, FingertipLike, HandLike, HeldObject
 from statics.validation import (
     PoseField,
     as_array,
     as_float_array,
     as_real,
     as_se3,
-    check_instance,
-    check_robot,
     frozen_dataclass,
     input_file,
     read_only,
 )
 
-#: Default contact tolerance [m]: a pair within 0.1 mm (gap or penetration) is a contact.
-DEFAULT_TOLERANCE = 1e-4
 #: Density [kg/m^3] used when neither a mass nor a density is given (water).
 DEFAULT_DENSITY = 1000.0
 #: Shape strings accepted by :meth:`RigidObject.parse`.
@@ -101,7 +81,8 @@ class Proximity:
     normal: np.ndarray
 
 
-def _positive(name: str, value: float) -> float:
+def check_positive(name: str, value: float) -> float:
+    """``value`` as a float; :class:`InvalidValueError` unless it is finite and > 0."""
     value = as_real(name, value, "a finite value > 0")
     if value <= 0.0:
         raise InvalidValueError(name, value, "a finite value > 0")
@@ -110,7 +91,7 @@ def _positive(name: str, value: float) -> float:
 
 def _length(name: str, value: float) -> float:
     """A size [m] in (0, :data:`~statics.limits.MAX_LENGTH`]."""
-    value = _positive(name, value)
+    value = check_positive(name, value)
     if value > MAX_LENGTH:
         raise ResourceLimitError(name, value, f"a size of at most {MAX_LENGTH:g} m")
     return value
@@ -225,12 +206,12 @@ class RigidObject:
         if mass is not None and density is not None:
             raise InvalidValueError("mass and density", (mass, density), "at most one of them")
         if mass is None:
-            mass = volume * (DEFAULT_DENSITY if density is None else _positive("density", density))
+            density = DEFAULT_DENSITY if density is None else check_positive("density", density)
+            mass = volume * density
         mass = as_real("mass", mass, "a finite mass >= 0 [kg]")
         if not 0.0 <= mass <= MAX_LOAD:
             raise InvalidValueError("mass", mass, f"a finite mass in [0, {MAX_LOAD:g}] [kg]")
         com = np.array(centroid if com is None else as_array("com", com, (3,)), dtype=float)
-        com.flags.writeable = False
         return cls(
             kind=kind,
             size=size,
@@ -400,7 +381,7 @@ class RigidObject:
             MeshError: the file is missing, unreadable, or has fewer than 4 vertices.
         """
         path = Path(path)
-        scale = _positive("scale", scale)
+        scale = check_positive("scale", scale)
         vertices = read_mesh_vertices(path, scale)
         if len(vertices) < 4:
             raise MeshError(str(path), f"{len(vertices)} vertices (a solid needs at least 4)")
@@ -503,207 +484,3 @@ class RigidObject:
             return np.zeros((0, 3))
         patch = patches.getContactPatch(0)
         return np.array([patch.getPointShape2(k) for k in range(patch.size())]).reshape(-1, 3)
-
-
-class ContactStatus(enum.Enum):
-    """How a detected contact sits against the object."""
-
-    TOUCHING = "touching"  # |d| <= tolerance
-    PENETRATING = "penetrating"  # d < -tolerance: deeper into the object than the tolerance
-
-
-@frozen_dataclass(eq=False, kw_only=True)
-class DetectedContact(FingerContact):
-    """A contact found between a robot geometry and the object (a :class:`FingerContact`).
-
-    Attributes:
-        frame, frame_id, fMc, name: as in :class:`statics.FingerContact`. A
-            fingertip contact is fixed to the fingertip frame and named after the
-            fingertip; a link contact to the geometry's parent frame, named after it.
-        on_fingertip: True for a fingertip contact, False for a link contact.
-        geometry: name of the robot collision geometry.
-        link: name of the frame that geometry is attached to.
-        distance: signed distance [m] (> 0 gap, < 0 penetration).
-        status: :class:`ContactStatus`.
-        p_world: (3,) contact point on the object surface, world [m].
-        n_world: (3,) unit inward normal, world.
-        oMc: contact frame in the object frame.
-    """
-
-    on_fingertip: bool
-    geometry: str
-    link: str
-    distance: float
-    status: ContactStatus
-    p_world: np.ndarray
-    n_world: np.ndarray
-    oMc: PoseField = PoseField()
-
-
-class DetectionStatus(enum.Enum):
-    """What the robot's geometry does with the object."""
-
-    CONTACT = "contact"  # fingertip contacts only, none deeper than the tolerance
-    LINK_CONTACT = "link_contact"  # also links that are not fingertips touch (palm...)
-    PENETRATION = "penetration"  # some geometry is deeper in the object than the tolerance
-    NO_CONTACT = "no_contact"  # nothing within the tolerance
-
-
-@dataclass(frozen=True, eq=False)
-class ContactDetection:
-    """The contacts between a robot at q and an object.
-
-    Attributes:
-        status: :class:`DetectionStatus`.
-        object: the :class:`RigidObject`.
-        q: (nq,) configuration.
-        contacts: fingertip contacts, in the order of the fingertips.
-        link_contacts: contacts with geometry on no fingertip's body (palm,
-            phalanges, arm), in the collision model's order.
-        distances: fingertip name -> smallest signed distance [m] of its body's
-            geometry to the object (also for fingertips not in contact).
-        tolerance: [m].
-        time: wall time of the detection [s].
-    """
-
-    status: DetectionStatus
-    object: RigidObject
-    q: np.ndarray
-    contacts: tuple[DetectedContact, ...]
-    link_contacts: tuple[DetectedContact, ...]
-    distances: Mapping[str, float]
-    tolerance: float
-    time: float
-
-    @property
-    def held(self) -> HeldObject:
-        """The object and its fingertip contacts, for :func:`statics.torque_budget`."""
-        return HeldObject(self.object.wMo, self.contacts, self.object.description)
-
-    @property
-    def held_with_links(self) -> HeldObject:
-        """As :attr:`held`, with the link contacts too (each pushing on its own link)."""
-        contacts = self.contacts + self.link_contacts
-        return HeldObject(self.object.wMo, contacts, self.object.description)
-
-
-def check_tolerance(tolerance: float) -> float:
-    """``tolerance`` as a float; :class:`InvalidValueError` unless finite and > 0 [m]."""
-    return _positive("tolerance", tolerance)
-
-
-def fingertip_of_joint(
-    model: pin.Model, fingertips: Sequence[FingertipLike]
-) -> dict[int, FingertipLike]:
-    """Joint index -> the fingertip whose frame is on that joint's body.
-
-    Raises:
-        InvalidValueError: a fingertip's ``frame_id`` does not name its ``frame``.
-    """
-    owners: dict[int, FingertipLike] = {}
-    for tip in fingertips:
-        if not 0 <= tip.frame_id < model.nframes or model.frames[tip.frame_id].name != tip.frame:
-            raise InvalidValueError(
-                f"fingertip {tip.name!r} frame_id", tip.frame_id, f"the index of {tip.frame!r}"
-            )
-        owners.setdefault(model.frames[tip.frame_id].parentJoint, tip)
-    return owners
-
-
-def detect_contacts(
-    robot: HandLike,
-    q: npt.ArrayLike,
-    obj: RigidObject,
-    *,
-    tolerance: float = DEFAULT_TOLERANCE,
-) -> ContactDetection:
-    """Contacts between the robot's collision geometry at ``q`` and ``obj``.
-
-    Every geometry of ``robot.collision_model`` is tested: a fingertip's with
-    coal's signed distance, any other first with coal's collision test within
-    ``tolerance``. A pair at ``d <= tolerance`` [m] (default
-    :data:`DEFAULT_TOLERANCE`) is a contact; its point is the centroid of
-    coal's contact patch on the object (the middle of a face-on-face contact)
-    for shapes, the witness point for meshes. Its normal is coal's for the
-    pair moved apart along the normal to a gap of ``tolerance`` (GJK's normal
-    of two boxes touching exactly is off by about 1e-5 rad; apart it is exact,
-    and moving apart along the normal keeps the same nearest points). See the
-    module docstring for the frames. Nothing in reach is an answer
-    (``NO_CONTACT``), not an error.
-
-    Raises:
-        ShapeError, NonFiniteError: bad ``q``.
-        InvalidValueError: bad tolerance or fingertip frame ids.
-    """
-    start = time.perf_counter()
-    check_robot("robot", robot)
-    check_instance("obj", obj, RigidObject, "a statics.RigidObject placed in the world")
-    model, geometry_model = robot.model, robot.collision_model
-    if not isinstance(geometry_model, pin.GeometryModel):
-        raise InvalidValueError("robot.collision_model", geometry_model, "a pin.GeometryModel")
-    q = read_only(as_array("q", q, (model.nq,)))
-    tolerance = check_tolerance(tolerance)
-    owners = fingertip_of_joint(model, robot.fingertips)
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, q)
-    wMo = obj.wMo
-    distances = {tip.name: np.inf for tip in robot.fingertips}
-    tip_contacts: dict[str, list[DetectedContact]] = {tip.name: [] for tip in robot.fingertips}
-    link_contacts: list[DetectedContact] = []
-    for geometry in geometry_model.geometryObjects:
-        wMg = data.oMi[geometry.parentJoint] * geometry.placement
-        tip = owners.get(geometry.parentJoint)
-        if tip is None and not obj.collides(geometry.geometry, wMg, tolerance):
-            continue
-        near = obj.proximity(geometry.geometry, wMg)
-        if tip is not None:
-            distances[tip.name] = min(distances[tip.name], near.distance)
-        if near.distance > tolerance:
-            continue
-        patch = (
-            obj.contact_patch(geometry.geometry, wMg, 2.0 * tolerance)
-            if isinstance(geometry.geometry, coal.ShapeBase)
-            else np.zeros((0, 3))
-        )
-        point = patch.mean(axis=0) if len(patch) else near.p_object
-        apart = pin.SE3(np.eye(3), (near.distance - tolerance) * near.normal) * wMg
-        normal = obj.proximity(geometry.geometry, apart).normal
-        wMc = pin.SE3(tangent_frames(normal), point)
-        frame_id = geometry.parentFrame if tip is None else tip.frame_id
-        frame = model.frames[frame_id].name
-        penetrating = near.distance < -tolerance
-        contact = DetectedContact(
-            frame=frame,
-            frame_id=frame_id,
-            fMc=data.oMf[frame_id].actInv(wMc),
-            name=frame if tip is None else tip.name,
-            on_fingertip=tip is not None,
-            geometry=geometry.name,
-            link=model.frames[geometry.parentFrame].name,
-            distance=near.distance,
-            status=ContactStatus.PENETRATING if penetrating else ContactStatus.TOUCHING,
-            p_world=read_only(point),
-            n_world=normal,
-            oMc=wMo.actInv(wMc),
-        )
-        (link_contacts if tip is None else tip_contacts[tip.name]).append(contact)
-    contacts = tuple(c for tip in robot.fingertips for c in tip_contacts[tip.name])
-    everything = contacts + tuple(link_contacts)
-    if not everything:
-        status = DetectionStatus.NO_CONTACT
-    elif any(c.status is ContactStatus.PENETRATING for c in everything):
-        status = DetectionStatus.PENETRATION
-    elif link_contacts:
-        status = DetectionStatus.LINK_CONTACT
-    else:
-        status = DetectionStatus.CONTACT
-    return ContactDetection(
-        status=status,
-        object=obj,
-        q=q,
-        contacts=contacts,
-        link_contacts=tuple(link_contacts),
-        distances=types.MappingProxyType(distances),
-        tolerance=tolerance,
-        time=time.perf_counter() - start,
-    )
