@@ -20,15 +20,8 @@ import numpy.typing as npt
 from robots.assembly import Assembly
 from robots.closing import ClosingStatus, FingerClosing, FingerStatus, HandClosing, close_hand
 from robots.fingertips import ContactKind, Fingertip
-from robots.placement import (
-    Box,
-    ObjectPlacement,
-    PlacedContact,
-    Sphere,
-    fit_object_sphere,
-    fit_sphere,
-    place_object,
-)
+from robots.fitting import fit_object_sphere, fit_sphere
+from robots.placement import Box, ObjectPlacement, PlacedContact, Sphere, place_object
 from robots.spec import SPECS_DIR, from_spec
 from statics.exceptions import InvalidValueError, UnknownNameError
 

@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 import robots
-from robots import placement as P
+from robots import fitting
 from robots.fingertips import ContactKind
 from statics.exceptions import InvalidValueError
 from statics.model.contacts import tangent_frames, unit_tangent_frames
@@ -200,8 +200,8 @@ def test_unit_tangent_frames_follow_the_axis_rule(rng):
 
 def test_cross_is_numpys(rng):
     a, b = rng.normal(size=(2, 7, 3))
-    np.testing.assert_array_equal(P.cross(a, b), np.cross(a, b))
-    np.testing.assert_array_equal(P.cross(a[0], b[0]), np.cross(a[0], b[0]))
+    np.testing.assert_array_equal(fitting.cross(a, b), np.cross(a, b))
+    np.testing.assert_array_equal(fitting.cross(a[0], b[0]), np.cross(a[0], b[0]))
 
 
 def exact_circumcentre(points: np.ndarray) -> np.ndarray:
@@ -233,8 +233,8 @@ def test_four_point_sphere_and_the_planarity_test_agree_with_exact_arithmetic_an
         points = rng.normal(size=(4, 3)) * [1.0, 1.0, flatness] @ pin.utils.rotate("x", 0.3)
         points = 0.05 * points + rng.normal(size=3)
         spread = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
-        through = P.sphere_through_four(points)
-        if spread[2] <= P.PLANARITY_TOLERANCE * spread[0]:
+        through = fitting.sphere_through_four(points)
+        if spread[2] <= fitting.PLANARITY_TOLERANCE * spread[0]:
             assert through is None
             with pytest.raises(InvalidValueError, match="plane"):
                 robots.fit_sphere(points)
