@@ -38,8 +38,6 @@ MAX_SPAN_RATIO = 2.0
 #: fraction of the object's size (radius, or half the gap).
 FIT_TOLERANCE = 0.1
 
-_NEXT_LAST, _LAST_NEXT = np.array([1, 2, 0, 2, 0, 1]), np.array([2, 0, 1, 1, 2, 0])
-
 
 def fit_sphere(points: npt.ArrayLike) -> tuple[np.ndarray, float, float]:
     """Algebraic least-squares sphere through ``points`` (k, 3), k >= 4.
@@ -127,12 +125,6 @@ def sphere_through_four(points: np.ndarray) -> tuple[np.ndarray, float] | None:
     return points[0] + offset, math.sqrt(offset[0] ** 2 + offset[1] ** 2 + offset[2] ** 2)
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a x b`` of vectors or stacks (..., 3): ``(a x b)_i = a_i+1 b_i+2 - a_i+2 b_i+1``, mod 3."""
-    products = a.take(_NEXT_LAST, -1) * b.take(_LAST_NEXT, -1)
-    return products[..., :3] - products[..., 3:]
-
-
 def circle_through(points: np.ndarray) -> tuple[np.ndarray, float]:
     """Centre (3,) and radius of the circle through three points (3, 3).
 
@@ -144,10 +136,10 @@ def circle_through(points: np.ndarray) -> tuple[np.ndarray, float]:
     """
     a, b, c = points
     u, v = b - a, c - a
-    w = cross(u, v)
+    w = np.cross(u, v)
     if math.sqrt(w @ w) <= PLANARITY_TOLERANCE * max(u @ u, v @ v):
         raise InvalidValueError("points", points, "three points not on one line")
-    offset = cross((u @ u) * v - (v @ v) * u, w) / (2.0 * (w @ w))
+    offset = np.cross((u @ u) * v - (v @ v) * u, w) / (2.0 * (w @ w))
     return a + offset, math.sqrt(offset @ offset)
 
 

@@ -26,8 +26,8 @@ fingertips, and the fingertips must lie on it within
 One forward-kinematics pass gives the fingertip poses as one (k, 4, 4) stack;
 the fit, the contact frames and their poses in the finger and object frames
 are computed for all fingertips at once. The poses computed from those (orthonormal
-frames, fresh arrays) are stored read-only without being validated again;
-user input is checked in :func:`place_object`.
+frames) are stored as :class:`statics.validation.ValidPose`, without being
+validated again; user input is checked in :func:`place_object`.
 """
 
 from __future__ import annotations
@@ -47,7 +47,14 @@ from statics.exceptions import InvalidValueError, UnknownNameError
 from statics.model.contacts import unit_tangent_frames
 from statics.scratch import thread_data
 from statics.types import FingerContact, HeldObject
-from statics.validation import PoseField, as_array, check_robot, frozen_dataclass, trusted
+from statics.validation import (
+    PoseField,
+    ValidPose,
+    as_array,
+    check_robot,
+    freeze,
+    frozen_dataclass,
+)
 
 #: Largest angle [rad] between a pad's normal and the box axis (+-n).
 PAD_ALIGNMENT = np.deg2rad(5.0)
@@ -157,12 +164,6 @@ def place_object(
     return place_box(tips, wMf)
 
 
-def _read_only(*arrays: np.ndarray) -> None:
-    """Make fresh arrays, and so every view of them, read-only."""
-    for array in arrays:
-        array.setflags(write=False)
-
-
 def placed_contacts(
     tips: Sequence[Fingertip],
     wMf: np.ndarray,
@@ -176,52 +177,27 @@ def placed_contacts(
 
     A contact lies on its fingertip (radius r, 0 for a pad) along the inward normal,
     ``wpc = wpf + r z_c``, so ``fMc = wMf^-1 wMc`` is ``fRc = wRf^T wRc`` and
-    ``fpc = r fRc e_z``. The four arrays given must be fresh (they become
-    read-only); the poses, products of orthonormal frames, are stored as views
-    without validation.
+    ``fpc = r fRc e_z``. ``wRc`` and ``wpc`` must be fresh: they become read-only,
+    and each contact's ``n_world`` and ``p_world`` are views of them. The poses,
+    products of orthonormal frames, are stored as :class:`ValidPose` (copied, not
+    validated again).
     """
     fRc = wMf[:, :3, :3].transpose(0, 2, 1) @ wRc
     fpc = np.array([tip.radius for tip in tips])[:, None] * fRc[:, :, 2]
-    _read_only(wRc, wpc, oRc, opc, fRc, fpc)
+    freeze(wRc, wpc)
     return tuple(
         [
-            trusted(
-                PlacedContact,
-                {
-                    "frame": tip.frame,
-                    "frame_id": int(tip.frame_id),
-                    "name": tip.name,
-                    "p_world": p,
-                    "n_world": n,
-                    "fMc": (fR, fp),
-                    "oMc": (oR, op),
-                },
+            PlacedContact(
+                frame=tip.frame,
+                frame_id=tip.frame_id,
+                fMc=ValidPose(fR, fp),
+                name=tip.name,
+                p_world=p,
+                n_world=n,
+                oMc=ValidPose(oR, op),
             )
             for tip, p, n, fR, fp, oR, op in zip(tips, wpc, wRc[:, :, 2], fRc, fpc, oRc, opc)
         ]
-    )
-
-
-def object_placement(
-    wRo: np.ndarray,
-    wpo: np.ndarray,
-    contacts: tuple[PlacedContact, ...],
-    description: str,
-    shape: Sphere | Box,
-    fit_rms: float,
-) -> ObjectPlacement:
-    """An :class:`ObjectPlacement` at ``(wRo, wpo)`` (fresh arrays, made read-only, stored
-    without validation)."""
-    _read_only(wRo, wpo)
-    return trusted(
-        ObjectPlacement,
-        {
-            "contacts": contacts,
-            "description": description,
-            "shape": shape,
-            "fit_rms": fit_rms,
-            "wMo": (wRo, wpo),
-        },
     )
 
 
@@ -239,8 +215,12 @@ def place_sphere(tips: Sequence[Fingertip], wMf: np.ndarray) -> ObjectPlacement:
     wRc = unit_tangent_frames(inward)  # = oRc: the object frame is parallel to the world's
     opc = -radius * inward
     contacts = placed_contacts(tips, wMf, wRc, centre + opc, wRc, opc)
-    return object_placement(
-        _AXES.copy(), centre, contacts, f"sphere r = {1e3 * radius:.1f} mm", Sphere(radius), rms
+    return ObjectPlacement(
+        wMo=ValidPose(_AXES, centre),
+        contacts=contacts,
+        description=f"sphere r = {1e3 * radius:.1f} mm",
+        shape=Sphere(radius),
+        fit_rms=rms,
     )
 
 
@@ -276,8 +256,13 @@ def place_box(tips: Sequence[Fingertip], wMf: np.ndarray) -> ObjectPlacement:
     wRc, oRc = box_contact_frames(is_pad, wMf, wRo, oRf, inward)
     points = positions + lift[:, None] * wRo[:, 2]
     contacts = placed_contacts(tips, wMf, wRc, points, oRc, opc)
-    centre = positions[first] + wRo @ middle
-    return object_placement(wRo, centre, contacts, box_description(size), Box(size), rms)
+    return ObjectPlacement(
+        wMo=ValidPose(wRo, positions[first] + wRo @ middle),
+        contacts=contacts,
+        description=box_description(size),
+        shape=Box(size),
+        fit_rms=rms,
+    )
 
 
 def face_sides(is_pad: np.ndarray, along: np.ndarray, heights: np.ndarray) -> np.ndarray:
@@ -350,7 +335,7 @@ def box_size(tips: Sequence[Fingertip], oRf: np.ndarray, opc: np.ndarray, gap: f
     extents = np.abs(oRf[:, :2, :2] * half[:, None, :]).sum(axis=2)
     x_size, y_size = (2.0 * (np.abs(opc[:, :2]) + extents).max(axis=0)).tolist()
     size = np.array([max(x_size, gap), max(y_size, gap), gap])
-    _read_only(size)
+    freeze(size)
     return size
 
 

@@ -198,12 +198,6 @@ def test_unit_tangent_frames_follow_the_axis_rule(rng):
     np.testing.assert_allclose(frames, tangent_frames(normals), atol=1e-15)
 
 
-def test_cross_is_numpys(rng):
-    a, b = rng.normal(size=(2, 7, 3))
-    np.testing.assert_array_equal(fitting.cross(a, b), np.cross(a, b))
-    np.testing.assert_array_equal(fitting.cross(a[0], b[0]), np.cross(a[0], b[0]))
-
-
 def exact_circumcentre(points: np.ndarray) -> np.ndarray:
     """The centre of the sphere through four points, in exact rational arithmetic:
     ``2 (p_i - p_0) . c = |p_i|^2 - |p_0|^2`` (i = 1, 2, 3) by Cramer's rule."""

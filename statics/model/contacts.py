@@ -45,7 +45,6 @@ from statics.validation import (
 #: Smallest accepted length of a user normal vector.
 NORMAL_TOLERANCE = 1e-12
 _EYE3 = np.eye(3)
-_NEXT, _LAST = [1, 2, 0], [2, 0, 1]  # (a x b)_i = a_{i+1} b_{i+2} - a_{i+2} b_{i+1}
 
 
 class ContactModel(Choice):
@@ -145,7 +144,7 @@ def unit_tangent_frames(z: np.ndarray) -> np.ndarray:
     seed_axis = _EYE3[np.argmin(np.abs(z), axis=-1)]
     x = seed_axis - np.sum(seed_axis * z, axis=-1, keepdims=True) * z
     x /= np.linalg.norm(x, axis=-1, keepdims=True)
-    y = z[..., _NEXT] * x[..., _LAST] - z[..., _LAST] * x[..., _NEXT]  # z x x
+    y = np.cross(z, x)
     return np.stack([x, y, z], axis=-1)
 
 
