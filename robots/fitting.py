@@ -185,31 +185,22 @@ def object_sphere_radius(rho: float, rms: float, tip_radius: float, hand_span: f
 def fit_object_sphere(
     tip_centres: npt.ArrayLike, tip_radius: float
 ) -> tuple[np.ndarray, float, float]:
-    """The object sphere touched by fingertip spheres of ``tip_radius`` at ``tip_centres``.
+    """The object sphere touched by fingertip spheres of ``tip_radius`` at ``tip_centres``
+    (k, 3), k >= 4: :func:`fit_sphere`, then :func:`object_sphere_radius`.
 
     Returns:
         centre (3,) [m], object radius (fitted radius minus ``tip_radius``) [m], fit rms [m].
 
     Raises:
-        InvalidValueError: the fit is degenerate (see :func:`fit_sphere`), the
-            sphere is not one the hand holds (larger than :data:`MAX_SPAN_RATIO`
-            times the tips' span, or tips off it by more than :data:`FIT_TOLERANCE`
-            of its radius: an open hand), or the object radius is not > 0 (the tips
-            are closer to the fitted centre than their own radius).
+        ShapeError, NonFiniteError: ``tip_centres`` is not a finite (k, 3) array.
+        InvalidValueError: the fit is degenerate (see :func:`fit_sphere`), the object
+            radius is not > 0, or the sphere is not one the hand holds (larger than
+            :data:`MAX_SPAN_RATIO` times the tips' span, or tips off it by more than
+            :data:`FIT_TOLERANCE` of its radius: an open hand).
     """
-    centre, radius, rms = fit_sphere(tip_centres)
+    centre, rho, rms = fit_sphere(tip_centres)
     hand_span = span(np.asarray(tip_centres, dtype=float))
-    check_size(2.0 * radius, "fitted sphere diameter [m]", hand_span)
-    check_fit(rms, radius)
-    object_radius = radius - tip_radius
-    if object_radius <= 0.0:
-        raise InvalidValueError(
-            "object radius",
-            object_radius,
-            f"> 0: the fingertip centres lie {radius:.4g} m from the fitted centre, "
-            f"within the fingertip radius {tip_radius:.4g} m",
-        )
-    return centre, object_radius, rms
+    return centre, object_sphere_radius(rho, rms, tip_radius, hand_span), rms
 
 
 def span(points: np.ndarray) -> float:

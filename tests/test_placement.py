@@ -247,3 +247,31 @@ def test_four_point_sphere_and_the_planarity_test_agree_with_exact_arithmetic_an
             np.testing.assert_array_equal(through[0], centre)
             assert rms == 0.0
     assert fast > 100 and slow > 10  # both paths ran
+
+
+def test_fit_object_sphere_follows_the_placement_rule(assemblies, rng):
+    """fit_object_sphere gives place_object's sphere from the same fingertip centres,
+    and checks the object it fits (not the sphere through the centres) against the
+    size and fit limits, as place_object does."""
+    assembly = assemblies["allegro"]
+    tips = assembly.fingertips
+    for _ in range(20):
+        q = perturbed(assembly, rng, 0.03)
+        placement = robots.place_object(assembly, q)
+        centres = np.array([M.translation for M in fingertip_poses(assembly, q, tips)])
+        centre, radius, rms = robots.fit_object_sphere(centres, tips[0].radius)
+        np.testing.assert_array_equal(centre, placement.wMo.translation)
+        assert radius == placement.shape.radius
+        assert rms == placement.fit_rms
+    # Centres about 50 mm from the centre, 2 mm in or out, tips of 45 mm: an object of
+    # about 5 mm radius whose surface the tips miss by more than 10 % of its radius (but
+    # by less than 10 % of the radius of the sphere through the centres).
+    directions = rng.normal(size=(6, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    offsets = np.resize([0.002, -0.002], 6)[:, None] * directions
+    points = 0.05 * directions + offsets
+    _, rho, rms = robots.fit_sphere(points)
+    assert 0.1 * (rho - 0.045) < rms < 0.1 * rho
+    with pytest.raises(InvalidValueError, match="rms") as error:
+        robots.fit_object_sphere(points, 0.045)
+    assert error.value.name == "fingertip distance from the object surface (rms) [m]"
