@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 import robots
-from robots import placement as P
+from robots import fitting
 from robots.fingertips import ContactKind
 from statics.exceptions import InvalidValueError
 from statics.model.contacts import tangent_frames, unit_tangent_frames
@@ -198,12 +198,6 @@ def test_unit_tangent_frames_follow_the_axis_rule(rng):
     np.testing.assert_allclose(frames, tangent_frames(normals), atol=1e-15)
 
 
-def test_cross_is_numpys(rng):
-    a, b = rng.normal(size=(2, 7, 3))
-    np.testing.assert_array_equal(P.cross(a, b), np.cross(a, b))
-    np.testing.assert_array_equal(P.cross(a[0], b[0]), np.cross(a[0], b[0]))
-
-
 def exact_circumcentre(points: np.ndarray) -> np.ndarray:
     """The centre of the sphere through four points, in exact rational arithmetic:
     ``2 (p_i - p_0) . c = |p_i|^2 - |p_0|^2`` (i = 1, 2, 3) by Cramer's rule."""
@@ -233,8 +227,8 @@ def test_four_point_sphere_and_the_planarity_test_agree_with_exact_arithmetic_an
         points = rng.normal(size=(4, 3)) * [1.0, 1.0, flatness] @ pin.utils.rotate("x", 0.3)
         points = 0.05 * points + rng.normal(size=3)
         spread = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
-        through = P.sphere_through_four(points)
-        if spread[2] <= P.PLANARITY_TOLERANCE * spread[0]:
+        through = fitting.sphere_through_four(points)
+        if spread[2] <= fitting.PLANARITY_TOLERANCE * spread[0]:
             assert through is None
             with pytest.raises(InvalidValueError, match="plane"):
                 robots.fit_sphere(points)
@@ -253,3 +247,31 @@ def test_four_point_sphere_and_the_planarity_test_agree_with_exact_arithmetic_an
             np.testing.assert_array_equal(through[0], centre)
             assert rms == 0.0
     assert fast > 100 and slow > 10  # both paths ran
+
+
+def test_fit_object_sphere_follows_the_placement_rule(assemblies, rng):
+    """fit_object_sphere gives place_object's sphere from the same fingertip centres,
+    and checks the object it fits (not the sphere through the centres) against the
+    size and fit limits, as place_object does."""
+    assembly = assemblies["allegro"]
+    tips = assembly.fingertips
+    for _ in range(20):
+        q = perturbed(assembly, rng, 0.03)
+        placement = robots.place_object(assembly, q)
+        centres = np.array([M.translation for M in fingertip_poses(assembly, q, tips)])
+        centre, radius, rms = robots.fit_object_sphere(centres, tips[0].radius)
+        np.testing.assert_array_equal(centre, placement.wMo.translation)
+        assert radius == placement.shape.radius
+        assert rms == placement.fit_rms
+    # Centres about 50 mm from the centre, 2 mm in or out, tips of 45 mm: an object of
+    # about 5 mm radius whose surface the tips miss by more than 10 % of its radius (but
+    # by less than 10 % of the radius of the sphere through the centres).
+    directions = rng.normal(size=(6, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    offsets = np.resize([0.002, -0.002], 6)[:, None] * directions
+    points = 0.05 * directions + offsets
+    _, rho, rms = robots.fit_sphere(points)
+    assert 0.1 * (rho - 0.045) < rms < 0.1 * rho
+    with pytest.raises(InvalidValueError, match="rms") as error:
+        robots.fit_object_sphere(points, 0.045)
+    assert error.value.name == "fingertip distance from the object surface (rms) [m]"

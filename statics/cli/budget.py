@@ -11,8 +11,8 @@ from robots.closing import close_hand
 from statics.cli.common import EXIT_DOES_NOT_HOLD, exit_status, serve
 from statics.cli.parser import budget_options
 from statics.cli.report import closing_dict, format_budget, format_closing, format_hold
+from statics.geometry import DetectionStatus, RigidObject
 from statics.manipulator.budget import torque_budget
-from statics.manipulator.geometry import DetectionStatus, RigidObject
 from statics.pictures.scenes import budget_scene
 from statics.sim.hold import simulate_hold
 from statics.validation import write_atomic

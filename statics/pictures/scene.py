@@ -31,7 +31,7 @@ import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
 from statics.exceptions import InvalidValueError, UnknownNameError
-from statics.manipulator.geometry import read_mesh_vertices
+from statics.geometry import read_mesh_vertices
 from statics.pictures.colors import NEUTRAL_COLOR, Color, as_rgb, hex_code, material
 from statics.pictures.meshes import ShadedMeshGeometry, shaded_mesh
 from statics.pictures.overlay import legend_html, with_overlays

@@ -31,8 +31,8 @@ import pinocchio as pin
 
 from statics.analysis.forces import ContactForces
 from statics.choices import Choice
+from statics.geometry import DetectedContact, RigidObject, ShapeKind
 from statics.manipulator.budget import TorqueBudget
-from statics.manipulator.geometry import DetectedContact, RigidObject, ShapeKind
 from statics.pictures.colors import NEUTRAL_BELOW, NEUTRAL_COLOR, utilisation_color
 from statics.pictures.scene import Scene
 
