@@ -6,7 +6,6 @@ import pytest
 
 import statics
 from statics import Contact, ContactModel
-from statics.model.contacts import check_friction
 
 
 @pytest.mark.parametrize(
@@ -75,21 +74,6 @@ def test_contact_is_immutable_and_copies_its_pose(rng):
         c.mu = 2.0
     with pytest.raises(ValueError):
         c.grasp_block[0, 0] = 1.0
-
-
-def test_a_contact_of_checked_values_equals_the_checked_one(rng):
-    """``Contact.checked`` (poses and coefficients the library has validated) builds the
-    contact the constructor builds, with copies of the pose, read-only."""
-    for model in ContactModel:
-        M = pin.exp6(rng.normal(size=6))
-        mu, gamma = check_friction(model, 0.4, 0.01 if model.has_torsion else 0.0)
-        c = Contact.checked(M, model, mu, gamma, "tip")
-        assert c == Contact(M, model, 0.4, 0.01 if model.has_torsion else 0.0, "tip")
-        np.testing.assert_array_equal(c.grasp_block, Contact(M, model, mu, gamma).grasp_block)
-        M.translation = np.zeros(3)
-        assert not np.allclose(c.oMc.translation, 0.0)
-        with pytest.raises(ValueError):
-            c.grasp_block[0, 0] = 1.0
 
 
 def test_bad_contact_input():

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 
 from statics.cli import budget, evaluate, robot, show, sweep
 from statics.cli.common import EXIT_BAD_INPUT, EXIT_HOLDS, check_outputs
-from statics.cli.parser import build_parsers
+from statics.cli.parser import build_parsers, for_command_line
 from statics.exceptions import StaticsError
 
 _COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
@@ -47,8 +47,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
         return status
     except StaticsError as error:
-        message = " ".join(str(error).split())
-        print(f"statics {args.command}: error: {message}", file=sys.stderr)
+        print(f"statics {args.command}: error: {for_command_line(error)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:
         # The reader went away (``statics ... | head``): as Python's documentation of

@@ -28,6 +28,31 @@ from statics.types import Robot
 DEFAULT_ROBOT = "ur5_allegro"
 #: The title of the budget options' argument group (how a test finds them).
 BUDGET_OPTIONS = "budget options"
+#: The flag of each :class:`BudgetOptions` field.
+OPTION_FLAGS = {
+    "object_mass": "--mass",
+    "task_wrench": "--task-wrench",
+    "model": "--model",
+    "mu": "--mu",
+    "gamma": "--gamma",
+    "cone": "--cone",
+    "edges": "--edges",
+    "objective": "--objective",
+    "safety_factor": "--safety-factor",
+    "min_normal_force": "--min-normal-force",
+    "effort_limits": "--effort-limit",
+    "capacity_direction": "--capacity-direction",
+    "allow_outside_limits": "--allow-outside-limits",
+}
+
+
+def for_command_line(error: Exception) -> str:
+    """The one-line message of ``error``, with the flag in place of the option it names."""
+    message = " ".join(str(error).split())
+    name = getattr(error, "name", None)
+    if isinstance(name, str) and name in OPTION_FLAGS and message.startswith(f"{name}="):
+        message = OPTION_FLAGS[name] + message[len(name) :]
+    return message.replace("pass allow_outside_limits=True", "pass --allow-outside-limits")
 _DEFAULTS = BudgetOptions()
 
 

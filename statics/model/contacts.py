@@ -39,7 +39,6 @@ from statics.validation import (
     as_real,
     as_se3,
     frozen_dataclass,
-    trusted,
 )
 
 #: Smallest accepted length of a user normal vector.
@@ -184,17 +183,6 @@ class Contact:
         object.__setattr__(self, "mu", mu)
         object.__setattr__(self, "gamma", gamma)
         object.__setattr__(self, "_G", _grasp_block(self.oMc, model))
-
-    @classmethod
-    def checked(
-        cls, oMc: pin.SE3, model: ContactModel, mu: float, gamma: float, name: str | None
-    ) -> Contact:
-        """The contact of a pose computed from validated ones and of coefficients that
-        :func:`check_friction` has returned for ``model``, without checking them again."""
-        R, p = np.array(oMc.rotation), np.array(oMc.translation)
-        R.flags.writeable = p.flags.writeable = False
-        fields = {"oMc": (R, p), "model": model, "mu": mu, "gamma": gamma, "name": name}
-        return trusted(cls, fields | {"_G": _grasp_block(oMc, model)})
 
     @classmethod
     def from_point_normal(
