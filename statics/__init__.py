@@ -35,7 +35,7 @@ from statics.analysis.quality import (
     task_wrench_scale,
     wrench_space_volume,
 )
-from statics.distributed import evaluate_grasps_chunked
+from statics.analysis.quality.batch import evaluate_grasps_chunked
 from statics.exceptions import (
     BrowserNotFoundError,
     EmptyContactSetError,

@@ -16,9 +16,8 @@ The robot's own process keeps the one it was given for serial work.
 Chunk boundaries depend only on N and ``chunk_size``, so a chunk gives the
 same numbers wherever it runs: cluster and serial results are identical.
 
-This module also holds the chunked grasp evaluation
-(:func:`evaluate_grasps_chunked`), which runs :func:`statics.evaluate_grasps`
-on shards of the grasp arrays.
+The machinery is generic: the chunked tasks of the library (the sweep, the chunked
+grasp evaluation) live with their features and import it from here.
 """
 
 from __future__ import annotations
@@ -33,12 +32,8 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
 import numpy as np
-import numpy.typing as npt
 
-from statics.analysis.quality import BatchQuality, QualityStatus, evaluate_grasps
-from statics.exceptions import InvalidValueError, MissingDependencyError, ShapeError
-from statics.model.cones import DEFAULT_EDGES, ConeApproximation
-from statics.model.contacts import ContactModel
+from statics.exceptions import InvalidValueError, MissingDependencyError
 
 #: Items per chunk unless told otherwise.
 DEFAULT_CHUNK_SIZE = 1024
@@ -98,11 +93,14 @@ def _run_built(task: Callable[..., R], recipe: Callable[[], Any] | None, *args: 
     return task(None if recipe is None else built(recipe), *args)
 
 
-def progress_bar(done: int, total: int, started: float) -> None:
-    """A one-line progress bar on stderr with the items per second so far."""
+def progress_bar(done: int, total: int, started: float | None = None) -> None:
+    """A one-line progress bar on stderr, with the items per second since ``started``
+    (a ``time.perf_counter()`` reading) if given."""
     filled = 30 * done // max(total, 1)
-    rate = done / max(time.perf_counter() - started, 1e-9)
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (30 - filled)}] {done}/{total} ({rate:.0f}/s)")
+    line = f"\r[{'#' * filled}{'.' * (30 - filled)}] {done}/{total}"
+    if started is not None:
+        line += f" ({done / max(time.perf_counter() - started, 1e-9):.0f}/s)"
+    sys.stderr.write(line)
     if done >= total:
         sys.stderr.write("\n")
     sys.stderr.flush()
@@ -209,67 +207,3 @@ def _distributed() -> Any:
     except ImportError as error:
         raise MissingDependencyError("dask[distributed]", "dist") from error
     return distributed
-
-
-def _evaluate_chunk(
-    _: None, points: np.ndarray, normals: np.ndarray, options: dict[str, Any]
-) -> tuple[np.ndarray, ...]:
-    """One shard of :func:`evaluate_grasps_chunked`: compact arrays (status as codes)."""
-    q = evaluate_grasps(points, normals, **options)
-    codes = np.array([_QUALITY_STATUSES.index(s) for s in q.epsilon_status], dtype=np.uint8)
-    return q.force_closure, q.epsilon, codes, q.sigma_min, q.isotropy, q.length
-
-
-_QUALITY_STATUSES = tuple(QualityStatus)
-
-
-def evaluate_grasps_chunked(
-    points: npt.ArrayLike,
-    normals: npt.ArrayLike,
-    mu: float = 0.5,
-    model: ContactModel | str = "soft",
-    gamma: float = 0.02,
-    edges: int = DEFAULT_EDGES,
-    length: float | None = None,
-    *,
-    chunk_size: int = DEFAULT_CHUNK_SIZE,
-    client: Any = None,
-    progress: bool = False,
-) -> BatchQuality:
-    """:func:`statics.evaluate_grasps` over shards of ``chunk_size`` grasps, here or on a
-    Dask ``client``; the same numbers as one call, gathered into arrays.
-
-    ``points`` and ``normals`` (N, k, 3) may be memory-mapped (``np.load(path,
-    mmap_mode="r")``): only one shard per chunk in flight is read into memory.
-    """
-    points = points if isinstance(points, np.ndarray) else np.asarray(points, dtype=float)
-    normals = normals if isinstance(normals, np.ndarray) else np.asarray(normals, dtype=float)
-    shape = np.shape(points)
-    if len(shape) != 3 or shape[2] != 3:
-        raise ShapeError("points", shape, "(N, k, 3)")
-    if np.shape(normals) != shape:
-        raise ShapeError("normals", np.shape(normals), f"the shape of points {shape}")
-    n = shape[0]
-    options = {"mu": mu, "model": model, "gamma": gamma, "edges": edges, "length": length}
-    slices = chunk_slices(n, chunk_size)
-    out_closure, out_status = np.zeros(n, dtype=bool), np.zeros(n, dtype=np.uint8)
-    out = [np.zeros(n) for _ in range(4)]  # epsilon, sigma_min, isotropy, length
-    shards = ((np.asarray(points[s]), np.asarray(normals[s]), options) for s in slices)
-    chunks = map_chunks(
-        _evaluate_chunk,
-        shards,
-        client=client,
-        sizes=[s.stop - s.start for s in slices],
-        progress=progress,
-    )
-    for s, (closure, epsilon, codes, sigma, iso, lengths) in zip(slices, chunks):
-        out_closure[s], out_status[s] = closure, codes
-        for array, values in zip(out, (epsilon, sigma, iso, lengths)):
-            array[s] = values
-    epsilon, sigma, iso, lengths = out
-    for array in (out_closure, epsilon, sigma, iso, lengths):
-        array.flags.writeable = False
-    statuses = tuple(_QUALITY_STATUSES[c] for c in out_status)
-    return BatchQuality(
-        out_closure, epsilon, statuses, sigma, iso, lengths, edges, ConeApproximation.INNER
-    )

@@ -5,8 +5,8 @@ Every module of ``statics`` and ``robots`` is parsed with :mod:`ast`; each
 ``TYPE_CHECKING`` blocks, absolute or relative) becomes an edge of the import
 graph among the project's modules. Layers, bottom to top:
 
-    leaves (exceptions, choices, validation, types, scratch) < model < solvers < analysis
-    < distributed (chunks, Dask) < manipulator
+    leaves (exceptions, choices, validation, types, scratch) < model < solvers
+    < distributed (chunks, Dask) < analysis < manipulator
     < pictures, sim < the ``statics`` package itself < robots < cli
 
 A module may import its own layer or a lower one, never a higher one.
@@ -48,8 +48,8 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ),
     ("model", frozenset({"statics.model"})),
     ("solvers", frozenset({"statics.solvers"})),
-    ("analysis", frozenset({"statics.analysis"})),
     ("distributed", frozenset({"statics.distributed"})),
+    ("analysis", frozenset({"statics.analysis"})),
     ("manipulator", frozenset({"statics.manipulator"})),
     ("pictures", frozenset({"statics.pictures", "statics.sim"})),
     ("statics package", frozenset({"statics"})),

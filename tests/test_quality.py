@@ -13,17 +13,27 @@ from statics import Contact, Grasp
 from statics.analysis import quality as q
 from statics.analysis.closure import force_closure
 from statics.analysis.quality import (
+    MinkowskiSum,
+    PointSet,
     QualityStatus,
+    SearchStatus,
     TaskStatus,
     WrenchNorm,
     batch_grasp_maps,
+    characteristic_length,
     evaluate_grasps,
     ferrari_canny,
+    inradius_search,
     isotropy,
+    l1_epsilons,
+    separated,
     sigma_min,
+    simplex_directions,
     task_wrench_scale,
     wrench_space_volume,
 )
+from statics.analysis.quality import search as search_module
+from statics.analysis.quality.metrics import scale_torques
 from statics.model.grasp import box_grasp
 
 
@@ -264,13 +274,14 @@ def test_expanding_polytope_equals_the_full_hull(compiled, rng):
         for g in force_closure_grasps(rng, 10, 4)
     ]
     for points in clouds + grasps:
-        value, status, *_ = next(q._epsilon_l1_batch(points.T[None], 0, compiled))
+        result = next(l1_epsilons(points.T[None], 0, compiled))
         full = -ConvexHull(points).equations[:, -1].max()
         if full > 1e-9:
-            assert status is QualityStatus.OK and value == pytest.approx(full, abs=1e-12)
+            assert result.status is QualityStatus.OK
+            assert result.value == pytest.approx(full, abs=1e-12)
         else:
-            assert status is QualityStatus.ORIGIN_NOT_INTERIOR and value == 0.0
-        statuses.add(status)
+            assert result.status is QualityStatus.ORIGIN_NOT_INTERIOR and result.value == 0.0
+        statuses.add(result.status)
     assert statuses == {QualityStatus.OK, QualityStatus.ORIGIN_NOT_INTERIOR}
 
 
@@ -294,10 +305,11 @@ def test_soft_grasp_epsilon_equals_the_full_hull(rng):
     assert verdicts == {QualityStatus.OK, QualityStatus.ORIGIN_NOT_INTERIOR}
 
 
-def test_search_falls_back_to_merging_when_the_incremental_hull_fails(monkeypatch):
+def test_search_falls_back_to_merging_when_the_incremental_hull_fails():
     """Four point contacts with 5-edge cones, in force closure: after support points are
     added to the hull without merging, one of them lies outside a facet; the search
-    rebuilds with qhull's merging and still gives the explicit sum's epsilon."""
+    rebuilds with qhull's merging (``merged``) and still gives the explicit sum's epsilon,
+    as ferrari_canny's Linf epsilon, which runs the same search."""
     points = [
         [0.012007555038637794, 0.03554444793293877, -0.03305163903858157],
         [-0.04152409071561958, 0.011055222085864982, -0.025564271060861465],
@@ -311,18 +323,19 @@ def test_search_falls_back_to_merging_when_the_incremental_hull_fails(monkeypatc
         [-0.45282184893070654, 1.180546967340423, 0.02012801746014009],
     ]
     grasp = Grasp.from_points_normals(points, normals, "point", 0.5)
-    rebuilds = []
-    merge = q._GrowingHull._merge
-
-    def counted_merge(self):
-        rebuilds.append(len(self.points))
-        merge(self)
-
-    monkeypatch.setattr(q._GrowingHull, "_merge", counted_merge)
+    L = characteristic_length(grasp)
+    W = scale_torques(grasp.primitive_wrenches(5), L)  # 4 contacts x 5 edges, and the origin
+    sum_of_cones = MinkowskiSum(np.concatenate([W.T.reshape(4, 5, 6), np.zeros((4, 1, 6))], 1))
+    start = sum_of_cones.new_points(sum_of_cones.support(simplex_directions(6))[1])
+    search = inradius_search(sum_of_cones, start)
+    assert search.merged, "the incremental hull did not fail: the case no longer tests the fallback"
+    expected = explicit_linf_epsilon(grasp, 5, L)
+    assert search.status is SearchStatus.CONVERGED
+    assert search.lower == pytest.approx(expected, abs=1e-12)
     result = ferrari_canny(grasp, "Linf", edges=5)
-    assert rebuilds, "the incremental hull did not fail: the case no longer tests the fallback"
-    assert result.status is QualityStatus.OK
-    assert result.value == pytest.approx(explicit_linf_epsilon(grasp, 5, result.length), abs=1e-12)
+    assert result.status is QualityStatus.OK and result.length == L
+    assert result.value == min(search.lower, search.upper) and result.facets == search.facets
+    assert result.value == pytest.approx(expected, abs=1e-12)
 
 
 def test_linf_bounds_and_closure(rng):
@@ -342,6 +355,86 @@ def test_linf_bounds_and_closure(rng):
     for points, normals in zip(p, n):
         g = Grasp.from_points_normals(points, normals, "point", 0.5)
         assert (ferrari_canny(g, "Linf").value > 0.0) == bool(force_closure(g))
+
+
+# --- the generic search in R^d -------------------------------------------------------
+
+
+class Box:
+    """The oracle of the box ``centre + [-half, half]`` in R^d, written from its support
+    function ``h(u) = u . centre + sum_i |u_i| half_i``; a vertex is known by its signs."""
+
+    def __init__(self, half, centre=None):
+        self.half = np.asarray(half, dtype=float)
+        self.centre = np.zeros_like(self.half) if centre is None else np.asarray(centre, float)
+        self.seen = set()
+
+    def support(self, directions):
+        signs = np.where(directions >= 0.0, 1, -1)
+        return directions @ self.centre + np.abs(directions) @ self.half, signs
+
+    def new_points(self, keys):
+        fresh = [row for row in dict.fromkeys(map(tuple, keys.tolist())) if row not in self.seen]
+        self.seen.update(fresh)
+        return self.centre + np.array(fresh, dtype=float).reshape(-1, len(self.half)) * self.half
+
+
+def started(oracle, d: int):
+    """The search from the oracle's support points along the d + 1 simplex directions."""
+    return inradius_search(oracle, oracle.new_points(oracle.support(simplex_directions(d))[1]))
+
+
+@pytest.mark.parametrize(
+    ("half", "centre", "inradius", "weakest"),
+    [
+        ([2.0, 0.5], None, 0.5, [0, 1]),
+        ([3.0, 2.0, 0.5], None, 0.5, [0, 0, 1]),
+        ([3.0, 2.0, 1.0], [0.5, -0.3, 0.1], 0.9, [0, 0, -1]),  # faces at 1.1 and -0.9
+        ([1.5, 1.0, 2.0, 0.25], [0.0, 0.0, 0.0, 0.05], 0.2, [0, 0, 0, -1]),
+    ],
+)
+def test_generic_search_finds_the_inradius_of_a_box(half, centre, inradius, weakest):
+    """The inradius of a box about an interior point is its distance to the nearest face,
+    whose outward normal is the weakest direction (up to its sign when centred)."""
+    result = started(Box(half, centre), len(half))
+    assert result.status is SearchStatus.CONVERGED
+    assert result.lower - 1e-12 <= inradius <= result.upper + 1e-12
+    assert result.upper - result.lower <= 1e-9
+    assert result.lower == pytest.approx(inradius, abs=1e-9)
+    direction = result.weakest if centre is not None else np.abs(result.weakest)
+    np.testing.assert_allclose(direction, weakest, atol=1e-9)
+    assert result.facets >= 2 * len(half) and not result.weakest.flags.writeable
+
+
+def test_generic_search_on_a_cross_polytope_from_one_vertex():
+    """``conv(+-a_i e_i)`` in R^3: every facet ``sum_i s_i x_i / a_i = 1`` has offset
+    ``1 / |1 / a|``; the search starts from one vertex and completes it to R^3 itself."""
+    a = np.array([1.0, 2.0, 4.0])
+    octahedron = PointSet(np.vstack([np.diag(a), -np.diag(a)]))
+    result = inradius_search(octahedron, octahedron.new_points(np.array([0])))
+    inradius = 1.0 / np.linalg.norm(1.0 / a)
+    assert result.status is SearchStatus.CONVERGED
+    assert result.lower - 1e-12 <= inradius <= result.upper + 1e-12
+    assert result.upper - result.lower <= 1e-9
+    np.testing.assert_allclose(np.abs(result.weakest), inradius / a, atol=1e-9)
+    assert result.points == 6 and result.facets == 8
+
+
+def test_generic_search_outside_and_flat_sets():
+    """The origin 2 from a box: the search stops once a facet normal u has ``h(u) <= 0``
+    (NOT_INTERIOR), which separates; a flat square has no interior (FLAT)."""
+    outside = Box([1.0, 1.0, 1.0], [3.0, 0.0, 0.0])
+    result = started(outside, 3)
+    assert result.status is SearchStatus.NOT_INTERIOR
+    assert result.lower <= -2.0 <= result.upper <= q.EPSILON_TOLERANCE
+    assert outside.support(result.weakest[None])[0][0] == pytest.approx(result.upper, abs=1e-12)
+    square = Box([1.0, 1.0, 0.0])
+    flat = started(square, 3)
+    assert flat.status is SearchStatus.FLAT and flat.facets == 0
+    assert flat.upper == pytest.approx(0.0, abs=1e-12) and flat.lower == -np.inf
+    np.testing.assert_allclose(np.abs(flat.weakest), [0, 0, 1], atol=1e-12)
+    with pytest.raises(statics.ShapeError, match="vertices"):
+        inradius_search(square, np.zeros((3, 1)))
 
 
 # --- degenerate inputs ------------------------------------------------------------
@@ -382,10 +475,10 @@ def test_qhull_failures_become_a_status(monkeypatch, rng):
         grasp.primitive_wrenches()
         / np.r_[np.ones(3), np.full(3, q.characteristic_length(grasp))][:, None]
     )
-    monkeypatch.setattr(q, "ConvexHull", failing_hull)
-    value, status, _, _, message = next(q._epsilon_l1_batch(W[None], 0, compiled=False))
-    assert value == 0.0 and status is QualityStatus.QHULL_ERROR
-    assert message == "QH6154 Qhull precision error: initial simplex is flat"
+    monkeypatch.setattr(search_module, "ConvexHull", failing_hull)
+    result = next(l1_epsilons(W[None], 0, compiled=False))
+    assert result.value == 0.0 and result.status is QualityStatus.QHULL_ERROR
+    assert result.message == "QH6154 Qhull precision error: initial simplex is flat"
     for result in (ferrari_canny(grasp, "Linf"), wrench_space_volume(grasp)):
         assert result.value == 0.0 and result.status is QualityStatus.QHULL_ERROR
         assert result.message == "QH6154 Qhull precision error: initial simplex is flat"
@@ -446,9 +539,9 @@ def test_batch_equals_the_full_hull_and_the_lp(rng):
             for a, b, L in zip(p, normals, batch.length)
         ]
     )
-    separated = q._separated(np.ascontiguousarray(W_L.transpose(0, 2, 1)), 100)
-    assert not np.any(separated & batch.force_closure)
-    assert separated.sum() > 0.7 * (~batch.force_closure).sum()
+    proven = separated(np.ascontiguousarray(W_L.transpose(0, 2, 1)), 100)
+    assert not np.any(proven & batch.force_closure)
+    assert proven.sum() > 0.7 * (~batch.force_closure).sum()
 
 
 def test_separation_proofs_hold_on_the_boundary(rng):
@@ -465,11 +558,10 @@ def test_separation_proofs_hold_on_the_boundary(rng):
         clouds.append(points)
         inside.append(-ConvexHull(points).equations[:, -1].max() > q.EPSILON_TOLERANCE)
     for points, strictly_inside in zip(clouds, inside):
-        separated = q._separated(points[None], 200)[0]
-        if separated:
+        if separated(points[None], 200)[0]:
             assert not strictly_inside
     assert any(inside) and not all(inside)
-    assert any(q._separated(points[None], 200)[0] for points in clouds)
+    assert any(separated(points[None], 200)[0] for points in clouds)
 
 
 def test_chunked_evaluation_equals_unchunked(rng):

@@ -10,9 +10,17 @@ from scipy.spatial import ConvexHull
 pytest.importorskip("numba")  # then compiled_epa must import: an error is a failure
 
 from statics import Grasp
-from statics.analysis import compiled_epa
 from statics.analysis import quality as q
-from statics.analysis.quality import QualityStatus, random_sphere_grasps
+from statics.analysis.quality import (
+    EpsilonSearch,
+    PointSet,
+    QualityStatus,
+    complete_vertices,
+    l1_epsilons,
+    random_sphere_grasps,
+    simplex_directions,
+)
+from statics.analysis.quality import compiled as compiled_epa
 from statics.model.grasp import box_grasp
 
 
@@ -28,12 +36,9 @@ def scaled_wrenches(points, normals, model, mu, gamma, edges) -> np.ndarray:
 
 
 def both_searches(W: np.ndarray) -> tuple[list, list]:
-    """``_epsilon_l1_batch`` of W (n, 6, g) on qhull's hulls and compiled, without the
+    """``l1_epsilons`` of W (n, 6, g) on qhull's hulls and compiled, without the
     Frank-Wolfe screen (every grasp of rank 6 that is not flat is searched)."""
-    return (
-        list(q._epsilon_l1_batch(W, 0, compiled=False)),
-        list(q._epsilon_l1_batch(W, 0, compiled=True)),
-    )
+    return list(l1_epsilons(W, 0, compiled=False)), list(l1_epsilons(W, 0, compiled=True))
 
 
 def full_hull_epsilon(points: np.ndarray) -> float:
@@ -47,8 +52,8 @@ def compiled_statuses(W: np.ndarray) -> np.ndarray:
     the points that complete them."""
     codes = []
     for points in W.transpose(0, 2, 1):
-        found = q._PointSet(points)
-        q._spanning(found, found.new_points((q._START @ points.T).argmax(axis=1)))
+        found = PointSet(points)
+        complete_vertices(found, found.new_points(found.support(simplex_directions(6))[1]))
         start = np.flatnonzero(found.found)
         codes.append(
             compiled_epa.search(points.copy(), start, 4, q.EPSILON_TOLERANCE, q.HULL_TOLERANCE)[1]
@@ -82,17 +87,19 @@ def test_compiled_search_equals_qhull_and_the_full_hull(model, contacts, edges, 
     points, normals = random_sphere_grasps(150, contacts, seed=5)
     W = scaled_wrenches(points, normals, model, 0.5, gamma, edges)
     reference, compiled = both_searches(W)
-    assert [r[1] for r in compiled] == [r[1] for r in reference]
-    for (value, status, *_), (expected, *_), w in zip(compiled, reference, W):
-        assert value == pytest.approx(expected, rel=1e-12, abs=0.0)
-        if status is QualityStatus.OK:
-            assert value == pytest.approx(full_hull_epsilon(w.T), abs=1e-12)
+    assert [r.status for r in compiled] == [r.status for r in reference]
+    for result, expected, w in zip(compiled, reference, W):
+        assert result.value == pytest.approx(expected.value, rel=1e-12, abs=0.0)
+        if result.status is QualityStatus.OK:
+            assert result.value == pytest.approx(full_hull_epsilon(w.T), abs=1e-12)
         else:
-            assert value == 0.0
-            assert status is QualityStatus.RANK_DEFICIENT or full_hull_epsilon(w.T) <= 1e-10
-    closure = sum(r[1] is QualityStatus.OK for r in compiled)
+            assert result.value == 0.0
+            assert result.status is QualityStatus.RANK_DEFICIENT or full_hull_epsilon(w.T) <= 1e-10
+    closure = sum(r.status is QualityStatus.OK for r in compiled)
     assert 10 < closure < 140
     assert not np.any(compiled_statuses(W) == compiled_epa.FAILED)
+    assert EpsilonSearch.QHULL not in {r.search for r in compiled}
+    assert EpsilonSearch.COMPILED not in {r.search for r in reference}
 
 
 def degenerate_sets(rng) -> dict[str, np.ndarray]:
@@ -141,16 +148,16 @@ def test_compiled_search_on_degenerate_sets(rng):
     statuses = set()
     for name, W in degenerate_sets(rng).items():
         (reference,), (compiled,) = both_searches(W[None])
-        assert compiled[1] is reference[1], name
-        assert compiled[0] == pytest.approx(reference[0], rel=1e-12, abs=0.0), name
-        if reference[3] > 0:  # searched
+        assert compiled.status is reference.status, name
+        assert compiled.value == pytest.approx(reference.value, rel=1e-12, abs=0.0), name
+        if reference.facets > 0:  # searched
             assert compiled_statuses(W[None])[0] != compiled_epa.FAILED, name
             full = full_hull_epsilon(W.T)
-            if compiled[1] is QualityStatus.OK:
-                assert compiled[0] == pytest.approx(full, abs=1e-12), name
+            if compiled.status is QualityStatus.OK:
+                assert compiled.value == pytest.approx(full, abs=1e-12), name
             else:
-                assert compiled[0] == 0.0 and full <= q.EPSILON_TOLERANCE, name
-        statuses.add(compiled[1])
+                assert compiled.value == 0.0 and full <= q.EPSILON_TOLERANCE, name
+        statuses.add(compiled.status)
     assert statuses == {
         QualityStatus.OK,
         QualityStatus.ORIGIN_NOT_INTERIOR,
@@ -168,10 +175,11 @@ def test_a_failed_compiled_search_falls_back_to_qhull(rng):
     W = points.T[None]
     assert compiled_statuses(W)[0] == compiled_epa.FAILED
     (reference,), (compiled,) = both_searches(W)
-    assert compiled == reference  # value, status, rank, facets and message: qhull's
-    assert compiled[1] is QualityStatus.OK
-    assert compiled[0] == pytest.approx(full_hull_epsilon(points), abs=1e-12)
-    assert 1e-10 < compiled[0] < 1e-9
+    assert compiled == reference  # value, status, rank, facets, message and search: qhull's
+    assert compiled.search is EpsilonSearch.QHULL
+    assert compiled.status is QualityStatus.OK
+    assert compiled.value == pytest.approx(full_hull_epsilon(points), abs=1e-12)
+    assert 1e-10 < compiled.value < 1e-9
 
 
 def test_compiled_search_reports_its_failures():
@@ -195,7 +203,7 @@ def test_new_facets_must_pair_up_on_their_ridges_through_the_new_point():
         return np.array([[*r, 9] for r in ridges])
 
     sphere = cones([range(6)])
-    assert compiled_epa._cones_paired(sphere, len(sphere))
-    assert not compiled_epa._cones_paired(sphere, len(sphere) - 1)
+    assert compiled_epa.cones_paired(sphere, len(sphere))
+    assert not compiled_epa.cones_paired(sphere, len(sphere) - 1)
     pinched = cones([range(6), (0, 1, 2, 3, 7, 8)])
-    assert not compiled_epa._cones_paired(pinched, len(pinched))
+    assert not compiled_epa.cones_paired(pinched, len(pinched))

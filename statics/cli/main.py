@@ -27,6 +27,7 @@ import numpy as np
 from statics import distributed
 from statics.analysis.forces import contact_forces, gravity_wrench
 from statics.analysis.quality import check_batch_size, evaluate_grasps, random_sphere_grasps
+from statics.analysis.quality.batch import evaluate_grasps_chunked
 from statics.cli.report import (
     closing_dict,
     format_budget,
@@ -411,7 +412,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         if client is None:
             q = evaluate_grasps(points, normals, args.mu, args.model, gamma, args.edges, **options)
         else:
-            q = distributed.evaluate_grasps_chunked(
+            q = evaluate_grasps_chunked(
                 points,
                 normals,
                 args.mu,

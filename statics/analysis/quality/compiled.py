@@ -1,13 +1,14 @@
 """Compiled expanding-polytope search for the L1 Ferrari-Canny epsilon (numba).
 
-The search of :mod:`statics.analysis.quality` (its module docstring) for one wrench set
-``conv(P)``, P (g, 6) the primitive wrenches of a grasp with torques scaled: epsilon is
-the radius of the largest ball centred at the origin inside ``conv(P)`` (Ferrari and
-Canny, 1992), positive exactly when the grasp is in force closure, i.e. when the
-primitive wrenches positively span R^6 (Murray, Li and Sastry, 1994, ch. 5). Here the
-hull of the vertices S found so far is kept by the beneath-beyond method (Preparata
-and Shamos, 1985, ch. 3) in compiled code, instead of qhull: S has about 20 points and
-the hull about 300 facets, and qhull's per-call overhead dominates such hulls.
+The search of :mod:`statics.analysis.quality.search` (its module docstring) for one
+wrench set ``conv(P)``, P (g, 6) the primitive wrenches of a grasp with torques scaled:
+epsilon is the radius of the largest ball centred at the origin inside ``conv(P)``
+(Ferrari and Canny, 1992), positive exactly when the grasp is in force closure, i.e.
+when the primitive wrenches positively span R^6 (Murray, Li and Sastry, 1994, ch. 5).
+Here the hull of the vertices S found so far is kept by the beneath-beyond method
+(Preparata and Shamos, 1985, ch. 3) in compiled code, instead of qhull, whose per-call
+overhead dominates the small hulls of this search. Imported only on the first search
+(:mod:`statics.analysis.quality.epsilon`): ``import statics`` does not import numba.
 
 The hull is simplicial. A facet is 6 vertices (positions in S, ascending), a unit
 outward normal n and an offset o (``n . x <= o`` inside); normals are oriented by an
@@ -28,7 +29,7 @@ more than two seen facets, a support point found before while the bounds have no
 met, a start without 7 affinely independent points (heights > ``accept``), or S of
 MAX_VERTICES points. The surface stays closed: where the new facets do not meet in
 exactly two on every ridge through x (a pinched horizon), the search fails too
-(:func:`_cones_paired`).
+(:func:`cones_paired`).
 """
 
 from __future__ import annotations
@@ -208,7 +209,7 @@ def _slot(table: np.ndarray, key: int) -> int:
 
 
 @njit(cache=True)
-def _cones_paired(cones: np.ndarray, nc: int) -> bool:
+def cones_paired(cones: np.ndarray, nc: int) -> bool:
     """Whether the ``nc`` new facets ``cones`` (a horizon ridge each, then x) meet in
     exactly two on each of their ridges through x.
 
@@ -298,7 +299,7 @@ def _insert(
             cones[2][nc] = offset
             cones[3][nc] = np.nan
             nc += 1
-    if not _cones_paired(cones[0], nc):
+    if not cones_paired(cones[0], nc):
         return False, ns, nf, hull
     if nf - nv + nc > len(offsets):
         hull = _grown(hull, nf, 2 * (nf - nv + nc))
