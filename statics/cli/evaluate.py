@@ -10,8 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
-from statics import distributed
-from statics.analysis.quality import check_batch_size, evaluate_grasps, random_sphere_grasps
+from statics.analysis.quality import (
+    check_batch_size,
+    evaluate_grasps,
+    evaluate_grasps_chunked,
+    random_sphere_grasps,
+)
 from statics.cli.common import dask_client
 from statics.exceptions import InvalidValueError
 from statics.model.contacts import ContactModel
@@ -63,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         if client is None:
             q = evaluate_grasps(points, normals, *quality, progress=progress)
         else:
-            q = distributed.evaluate_grasps_chunked(
+            q = evaluate_grasps_chunked(
                 points,
                 normals,
                 *quality,

@@ -53,6 +53,8 @@ def for_command_line(error: Exception) -> str:
     if isinstance(name, str) and name in OPTION_FLAGS and message.startswith(f"{name}="):
         message = OPTION_FLAGS[name] + message[len(name) :]
     return message.replace("pass allow_outside_limits=True", "pass --allow-outside-limits")
+
+
 _DEFAULTS = BudgetOptions()
 
 
