@@ -7,6 +7,8 @@ derandomized (the same examples on every run): the ``ci`` profile (default, 25
 examples per test) or ``--hypothesis-profile=thorough`` (1000).
 """
 
+from collections.abc import Iterator, Mapping
+
 import numpy as np
 import pytest
 from hypothesis import settings
@@ -29,7 +31,32 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(SEED)
 
 
+class Assemblies(Mapping[str, robots.Assembly]):
+    """The assemblies of ``robots.available()`` by name, each loaded on first use and kept
+    (a test of one robot does not pay for loading the humanoid)."""
+
+    def __init__(self, loaded: Mapping[str, robots.Assembly] | None = None) -> None:
+        self._loaded: dict[str, robots.Assembly] = dict(loaded or {})
+
+    def __getitem__(self, name: str) -> robots.Assembly:
+        if name not in self._loaded:
+            if name not in robots.available():
+                raise KeyError(name)
+            self._loaded[name] = robots.load(name)
+        return self._loaded[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(dict.fromkeys([*robots.available(), *self._loaded]))
+
+    def __len__(self) -> int:
+        return len(list(iter(self)))
+
+    def __or__(self, more: Mapping[str, robots.Assembly]) -> "Assemblies":
+        """These and ``more`` (which win), still loaded on first use."""
+        return Assemblies(self._loaded | dict(more))
+
+
 @pytest.fixture(scope="session")
-def assemblies() -> dict[str, robots.Assembly]:
-    """Every assembly of ``robots.available()``, by name."""
-    return {name: robots.load(name) for name in robots.available()}
+def assemblies() -> Assemblies:
+    """Every assembly of ``robots.available()``, by name (loaded once per session)."""
+    return Assemblies()

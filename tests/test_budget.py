@@ -425,4 +425,4 @@ def test_cli_safety_factor_objective_and_squeeze(capsys):
     assert "Forces: max-margin, in the cones of mu/S and gamma/S, safety factor S = 1" in text
     assert "every normal force >= 0.5 N" in text
     assert main(["budget", "--safety-factor", "0.5"]) == 2
-    assert "safety_factor" in capsys.readouterr().err
+    assert "--safety-factor=0.5" in capsys.readouterr().err
