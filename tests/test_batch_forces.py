@@ -1,11 +1,19 @@
 """Batch contact forces: certified active sets against Clarabel and one-by-one solves,
-a candidate built to fail its certificate, infeasible and max-margin batches, the cap."""
+a candidate built to fail its certificate, infeasible and max-margin batches, the cap;
+the active-set cache itself (statics.solvers.ActiveSetCache) on the min-norm family."""
 
 import numpy as np
 import pytest
 
 from statics import ContactForceSolver, ForceStatus, Grasp
-from statics.analysis.forces import ACTIVE_SET_CAPACITY, ContactForces
+from statics.analysis.forces import (
+    ACTIVE_SET_CAPACITY,
+    SOLUTION_TOLERANCE,
+    SPARSE_ABOVE_DIM,
+    UNLOADED_FORCE,
+    ContactForces,
+)
+from statics.solvers import ActiveSetCache, Block, PiqpProblem, QuadraticProgram
 from tests.test_forces import clarabel_solve
 
 
@@ -20,6 +28,45 @@ def smooth_wrenches(count: int) -> np.ndarray:
     t = np.linspace(0.0, 0.5, count)
     g = 0.3 * 9.81 * np.stack([np.sin(t), 0.3 * np.sin(2 * t), -np.cos(t)], axis=1)
     return np.hstack([g, 0.002 * np.stack([np.cos(t), np.sin(t), t], axis=1)])
+
+
+def min_norm_family(grasp: Grasp, edges: int):
+    """The min-norm QP that ``ContactForceSolver(grasp, edges=edges)`` solves, in PIQP
+    (the same problem: torque rows divided by the largest contact distance, ``f_z >= 0``,
+    its interface), and its family in ``b = -w`` as an :class:`ActiveSetCache` with the
+    solver's tolerances: the cache, and ``w -> (f, z)`` (PIQP's optimum and the
+    multipliers of ``H f <= 0``)."""
+    G, H, m = grasp.grasp_map(), grasp.face_matrix(edges), grasp.dim
+    rows = np.r_[np.ones(3), np.full(3, 1.0 / np.abs(G[3:]).max())]
+    lower = np.full(m, -np.inf)
+    lower[[s.start + c.model.normal_index for s, c in zip(grasp.slices, grasp.contacts)]] = 0.0
+    upper = np.full(m, np.inf)
+    program = QuadraticProgram(
+        np.eye(m), np.zeros(m), rows[:, None] * G, np.zeros(6), H, np.zeros(len(H)), lower, upper
+    )
+    problem = PiqpProblem(program, sparse=m > SPARSE_ABOVE_DIM)
+    blocks, row = [], 0
+    for entries, cone in zip(grasp.slices, grasp.cones(edges)):
+        blocks.append(Block(entries, slice(row, row + len(cone.faces)), cone.span))
+        row += len(cone.faces)
+    cache = ActiveSetCache(
+        np.eye(m),
+        G,
+        H,
+        np.zeros(len(H)),
+        blocks,
+        SOLUTION_TOLERANCE,
+        UNLOADED_FORCE,
+        ACTIVE_SET_CAPACITY,
+    )
+
+    def solve(w):
+        problem.update(b=-rows * w)
+        solution = problem.solve()
+        assert solution
+        return solution.x, solution.z
+
+    return cache, solve
 
 
 @pytest.mark.parametrize("solver", ["piqp", "daqp"])
@@ -56,16 +103,16 @@ def test_a_candidate_from_another_wrench_fails_its_certificate(rng):
     certificate says no. For the wrench it came from it says yes."""
     grasp = sphere_grasp(4, rng)
     qp = ContactForceSolver(grasp, edges=8)
-    cache = qp._active_sets
     w_a, w_b = np.array([0, 0, -3.0, 0, 0, 0]), np.array([2.0, -1.0, 1.0, 0.01, 0, 0])
-    result = qp._solve(w_a)
-    key = cache.learn(result.forces, qp._problem.duals()[1])
-    ok, x = cache.certify(key, -np.vstack([w_a, w_b]))
-    assert ok.tolist() == [True, False]
-    np.testing.assert_allclose(x[0], result.forces, atol=1e-5)
+    first = qp.solve_many(w_a[None], polish=True)  # w_a's own set, learned and proven on it
+    assert first.certified[0] and qp.kept_active_sets == 1
+    batch = qp.solve_many(np.vstack([w_a, w_b]))  # that set is tried on both first
+    assert batch.certified.tolist() == [True, False] and qp.kept_active_sets == 1
+    alone = ContactForceSolver(grasp, edges=8).solve(w_a)
+    np.testing.assert_allclose(batch.forces[0], alone.forces, atol=1e-5)
     # The rejected candidate is really not optimal: Clarabel's optimum differs.
     _, f_ref, _ = clarabel_solve(grasp, w_b, 8, "inner")
-    assert qp.solve_many(np.vstack([w_a, w_b])).forces[1] == pytest.approx(f_ref, abs=1e-5)
+    assert batch.forces[1] == pytest.approx(f_ref, abs=1e-5)
 
 
 def test_infeasible_and_max_margin_batches_go_to_the_solver(rng):
@@ -101,12 +148,18 @@ def test_normal_bounds_and_weights_in_the_certified_path(rng):
 
 
 def test_the_cache_is_capped(rng):
+    """With polish every answer of the QP solver teaches its set: more wrenches than the
+    capacity go to the solver, and the sets kept stay at the capacity."""
     grasp = sphere_grasp(8, rng)
     qp = ContactForceSolver(grasp, edges=8)
-    assert qp._active_sets.capacity == ACTIVE_SET_CAPACITY
-    qp._active_sets.capacity = 4
-    qp.solve_many(rng.normal(size=(300, 6)) * np.r_[np.ones(3), 0.02 * np.ones(3)])
-    assert len(qp._active_sets) == 4  # more than 4 sets were learned; the cap held
+    assert qp.kept_active_sets == 0
+    W = rng.normal(size=(300, 6)) * np.r_[np.ones(3), 0.02 * np.ones(3)]
+    half = qp.solve_many(W[:150], polish=True)
+    assert 0 < qp.kept_active_sets <= ACTIVE_SET_CAPACITY
+    rest = qp.solve_many(W[150:], polish=True)
+    solved = sum(int((b.optimal & (b.iterations > 0)).sum()) for b in (half, rest))
+    assert solved > ACTIVE_SET_CAPACITY + 20  # more sets were learned; the cap held
+    assert qp.kept_active_sets == ACTIVE_SET_CAPACITY
 
 
 def test_a_learned_set_misread_from_the_solver_is_repaired():
@@ -114,23 +167,22 @@ def test_a_learned_set_misread_from_the_solver_is_repaired():
     its own wrench (the case built to fail); learned with the wrench, the set is corrected
     (most often) until its certificate holds, and its forces are the optimum."""
     grasp = sphere_grasp(12, np.random.default_rng(1))
-    qp = ContactForceSolver(grasp, edges=16)
-    cache = qp._active_sets
+    cache, solve = min_norm_family(grasp, 16)
     misread = repaired = 0
     for w in smooth_wrenches(200):
-        result, z = qp._solve(w), qp._problem.duals()[1]
-        naive = cache.learn(result.forces, z)
+        f, z = solve(w)
+        naive = cache.learn(f, z)
         if cache.certify(naive, -w[None])[0][0]:
             continue
         misread += 1
-        key = cache.learn(result.forces, z, -w)
+        key = cache.learn(f, z, -w)
         ok, x = cache.certify(key, -w[None])
         if ok[0]:
             assert key != naive
             # min |f|^2 projects 0 onto the feasible set: any feasible g has
             # |g - f*|^2 <= |g|^2 - |f*|^2, here Clarabel's and PIQP's (the problem is flat
             # in the torsions: their forces differ from f* by up to 1e-5 N m)
-            for g in (clarabel_solve(grasp, w, 16, "inner")[1], result.forces):
+            for g in (clarabel_solve(grasp, w, 16, "inner")[1], f):
                 assert np.sum((g - x[0]) ** 2) <= g @ g - x[0] @ x[0] + 1e-10
             repaired += 1
     assert misread >= 10 and repaired >= misread // 2, (misread, repaired)
@@ -138,15 +190,14 @@ def test_a_learned_set_misread_from_the_solver_is_repaired():
 
 def test_the_certificate_refuses_a_wrench_beyond_its_residual_bound(rng):
     """The cones are scale-invariant, so a set certifying ``w`` meets every inequality at
-    ``s w``; at s = 1e9 the bound on its KKT residual exceeds the tolerance: refused."""
-    qp = ContactForceSolver(sphere_grasp(4, rng), edges=8)
-    cache = qp._active_sets
+    ``s w`` (it certifies 100 w, with 100 times the forces); at s = 1e9 the bound on its
+    KKT residual exceeds the tolerance: refused."""
+    cache, solve = min_norm_family(sphere_grasp(4, rng), 8)
     w = np.array([0.3, -0.2, -3.0, 0.001, 0.0, 0.002])
-    result = qp._solve(w)
-    key = cache.learn(result.forces, qp._problem.duals()[1], -w)
-    assert cache.certify(key, -np.vstack([w, 1e9 * w]))[0].tolist() == [True, False]
-    entry = cache._entries[key]
-    assert (entry.S @ (-1e9 * w) + entry.s >= 0.0).all()  # refused by the bound alone
+    key = cache.learn(*solve(w), -w)
+    ok, X = cache.certify(key, -np.vstack([w, 100 * w, 1e9 * w]))
+    assert ok.tolist() == [True, True, False]
+    np.testing.assert_allclose(X[1], 100 * X[0], rtol=1e-12, atol=1e-12)
 
 
 def test_polished_answers_do_not_depend_on_the_wrenches_before_them(rng):

@@ -17,6 +17,7 @@ from statics.model.grasp import box_grasp
 from statics.solvers import (
     PiqpProblem,
     QpSolver,
+    QuadraticProgram,
     SolverStatus,
     dense,
     highs_lp,
@@ -24,22 +25,27 @@ from statics.solvers import (
     qp_problem,
     rank_from_singular_values,
 )
+from statics.solvers.family import CHUNK, MAX_PROBE_INTERVAL, solve_certified
 from statics.solvers.piqp_ import check_piqp_version
+
+
+def small_program(b=1.0, h=0.2):
+    """``min |x|^2 / 2  s.t.  x_1 + x_2 = b,  x_1 <= h``."""
+    return QuadraticProgram(
+        np.eye(2),
+        np.zeros(2),
+        np.array([[1.0, 1.0]]),
+        np.array([b]),
+        np.array([[1.0, 0.0]]),
+        np.array([h]),
+        np.full(2, -np.inf),
+        np.full(2, np.inf),
+    )
 
 
 def small_qp(**options):
     """``min |x|^2 / 2  s.t.  x_1 + x_2 = 1,  x_1 <= 0.2``: x = (0.2, 0.8), y = -0.8, z = 0.6."""
-    return PiqpProblem(
-        np.eye(2),
-        np.zeros(2),
-        np.array([[1.0, 1.0]]),
-        np.array([1.0]),
-        np.array([[1.0, 0.0]]),
-        np.array([0.2]),
-        np.full(2, -np.inf),
-        np.full(2, np.inf),
-        **options,
-    )
+    return PiqpProblem(small_program(), **options)
 
 
 @pytest.mark.parametrize("sparse", [False, True])
@@ -60,16 +66,7 @@ def test_resolve_after_update_equals_a_fresh_problem():
     problem = small_qp()
     problem.update(b=np.array([3.0]), h=np.array([-1.0]))
     updated = problem.solve()
-    fresh = PiqpProblem(
-        np.eye(2),
-        np.zeros(2),
-        np.array([[1.0, 1.0]]),
-        np.array([3.0]),
-        np.array([[1.0, 0.0]]),
-        np.array([-1.0]),
-        np.full(2, -np.inf),
-        np.full(2, np.inf),
-    ).solve()
+    fresh = PiqpProblem(small_program(b=3.0, h=-1.0)).solve()
     np.testing.assert_allclose(updated.x, [-1.0, 4.0], atol=1e-8)
     np.testing.assert_allclose(updated.x, fresh.x, atol=1e-10)
 
@@ -82,18 +79,7 @@ def test_resolve_reads_what_update_and_solve_give_into_arrays_of_its_own(solver,
     after; what both hand out is read-only and stays as it was after the next re-solve."""
 
     def problem():
-        return qp_problem(
-            solver,
-            np.eye(2),
-            np.zeros(2),
-            np.array([[1.0, 1.0]]),
-            np.array([1.0]),
-            np.array([[1.0, 0.0]]),
-            np.array([0.2]),
-            np.full(2, -np.inf),
-            np.full(2, np.inf),
-            sparse=sparse,
-        )
+        return qp_problem(solver, small_program(), sparse=sparse)
 
     solved = problem()
     solved.update(b=np.array([3.0]), h=np.array([-1.0]))
@@ -134,7 +120,7 @@ def test_piqp_lp_equals_highs_with_opposite_dual_signs(rng):
         c, A, b, G, h = random_lp(rng)
         n = c.size
         bounds = np.full(n, -1.0), np.full(n, 1.0)
-        piqp_ = PiqpProblem(np.zeros((n, n)), c, A, b, G, h, *bounds).solve()
+        piqp_ = PiqpProblem(QuadraticProgram(np.zeros((n, n)), c, A, b, G, h, *bounds)).solve()
         highs = highs_lp(c, A_ub=G, b_ub=h, A_eq=A, b_eq=b, bounds=(-1.0, 1.0))
         assert piqp_ and highs
         assert c @ piqp_.x == pytest.approx(c @ highs.x, abs=1e-7)
@@ -145,11 +131,34 @@ def test_piqp_lp_equals_highs_with_opposite_dual_signs(rng):
 def test_infeasible_problems_are_answers_of_both_solvers():
     """``x <= -1`` and ``x >= 1``: no point satisfies both."""
     G, h = np.array([[1.0], [-1.0]]), np.array([-1.0, -1.0])
-    piqp_ = PiqpProblem(np.zeros((1, 1)), np.ones(1), None, None, G, h, [-np.inf], [np.inf])
-    assert piqp_.solve().status is SolverStatus.INFEASIBLE
+    program = QuadraticProgram(np.zeros((1, 1)), np.ones(1), None, None, G, h, [-np.inf], [np.inf])
+    assert PiqpProblem(program).solve().status is SolverStatus.INFEASIBLE
     assert highs_lp(np.ones(1), A_ub=G, b_ub=h, bounds=(None, None)).status is (
         SolverStatus.INFEASIBLE
     )
+
+
+def test_a_quadratic_program_checks_its_shapes():
+    """Every array must fit P's n (and A's p, G's q); a matrix comes with its right-hand
+    side; lists become float arrays, float arrays are held as given."""
+    P, c, A, b = np.eye(2), np.zeros(2), np.ones((1, 2)), np.ones(1)
+    program = QuadraticProgram(P, [0, 0], A, b, x_lower=[-1, -1])
+    assert program.dim == 2 and program.A is A and program.G is None and program.x_upper is None
+    assert program.c.dtype == float and program.x_lower.tolist() == [-1.0, -1.0]
+    for bad, name in [
+        (dict(P=np.eye(2)[:1]), "P"),
+        (dict(c=np.zeros(3)), "c"),
+        (dict(A=np.ones((1, 3))), "A"),
+        (dict(b=np.ones(2)), "b"),
+        (dict(G=np.ones((2, 2)), h=np.ones(3)), "h"),
+        (dict(x_upper=np.ones(3)), "x_upper"),
+    ]:
+        with pytest.raises(statics.ShapeError, match=name):
+            QuadraticProgram(**(dict(P=P, c=c, A=A, b=b) | bad))
+    with pytest.raises(statics.InvalidValueError, match="h="):
+        QuadraticProgram(P, c, G=np.ones((1, 2)))
+    with pytest.raises(statics.InvalidValueError, match="A="):
+        QuadraticProgram(P, c, b=np.ones(1))
 
 
 def test_an_iteration_limit_is_a_failure_and_require_raises():
@@ -234,6 +243,67 @@ def test_grasp_closure_and_quality_share_the_rank_rule():
     assert grasp.internal_force_basis().shape == (6, 1)
     assert statics.force_closure(grasp).rank == 5
     assert statics.ferrari_canny(grasp).rank == 5
+
+
+# --- the certified re-solve loop --------------------------------------------------------
+
+
+class BlockFamily:
+    """Problems 0..N-1 whose optimum is ``[i]``: the set learned from problem i certifies
+    problems i + 1 to i + ``reach`` - 1 (none with reach 1); problem i's own set certifies
+    it when ``own``. Records the solves and the probes."""
+
+    dim = 1
+
+    def __init__(self, reach, own=True):
+        self.reach, self.own, self.solved, self.probes = reach, own, [], 0
+
+    def solve_one(self, i):
+        self.solved.append(i)
+        return i
+
+    def certify_kept(self, index):
+        return np.zeros(len(index), dtype=bool), np.zeros((0, 1))
+
+    def learn(self, i, optimum):
+        assert optimum == i
+        return i, (np.array([float(i)]) if self.own else None)
+
+    def certify(self, learned, index):
+        self.probes += 1
+        ok = (index > learned) & (index < learned + self.reach)
+        return ok, index[ok, None].astype(float)
+
+
+def run_loop(family, count, polish=False):
+    certified, X = solve_certified(family, count, family.solve_one, polish)
+    np.testing.assert_array_equal(X[certified, 0], np.flatnonzero(certified))
+    return certified
+
+
+def test_the_loop_probes_a_recurring_set_after_every_solve():
+    family = BlockFamily(reach=10)
+    certified = run_loop(family, 1000)
+    assert family.solved == list(range(0, 1000, 10))  # each set certified its next nine
+    assert certified.sum() == 900 and not certified[::10].any()  # the solver's answers stay
+    polished = BlockFamily(reach=10)
+    assert run_loop(polished, 1000, polish=True).all()  # each own set certified its own
+
+
+def test_the_loop_backs_off_where_no_set_recurs():
+    """Every problem has its own set: each is solved once, in order, and the probes that
+    certify nothing thin out to one every MAX_PROBE_INTERVAL solves."""
+    count = 3 * CHUNK // 2  # two chunks
+    family = BlockFamily(reach=1, own=False)
+    assert not run_loop(family, count, polish=True).any()
+    assert family.solved == list(range(count))
+    assert count // MAX_PROBE_INTERVAL <= family.probes <= count // MAX_PROBE_INTERVAL + 6
+
+
+def test_the_loop_learns_nothing_without_an_optimum():
+    family = BlockFamily(reach=10)
+    certified, _ = solve_certified(family, 50, lambda i: None, polish=True)
+    assert not certified.any() and family.probes == 0
 
 
 # --- failure injection -----------------------------------------------------------------

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from statics.solvers import PiqpProblem
+from statics.solvers import PiqpProblem, QuadraticProgram
 from statics.solvers.vertex import LpBatch, VertexCache
 
 
@@ -21,9 +21,10 @@ def batch(c, A, b, C, d):
 def piqp_optimum(lp: LpBatch, i: int = 0):
     n = len(lp.c)
     free = np.full(n, np.inf)
-    solution = PiqpProblem(
+    program = QuadraticProgram(
         np.zeros((n, n)), lp.c, lp.A[i], lp.b[i], lp.C[i], lp.d[i], -free, free
-    ).solve()
+    )
+    solution = PiqpProblem(program).solve()
     assert solution
     return solution.x, solution.z
 

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import enum
 import functools
-import math
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -57,16 +56,17 @@ from statics.model.cones import (
 from statics.model.grasp import Grasp
 from statics.model.rank import numerical_rank
 from statics.solvers import (
+    DEFAULT_EPS,
     ActiveSetCache,
     Block,
     DaqpProblem,
-    Optimum,
     PiqpProblem,
     Primal,
+    QpOptimum,
     QpSolver,
+    QuadraticProgram,
     SolverStatus,
     qp_problem,
-    solve_family,
 )
 from statics.validation import (
     as_array,
@@ -75,8 +75,8 @@ from statics.validation import (
     as_real,
     check_instance,
     check_rotations,
+    freeze,
     read_only,
-    trusted,
 )
 
 #: Absolute tolerance on the equilibrium and cone residuals of a solution.
@@ -99,7 +99,10 @@ MAX_ITER = {QpSolver.PIQP: 200, QpSolver.DAQP: 2000}
 #: Most optimal active sets :meth:`ContactForceSolver.solve_many` keeps.
 ACTIVE_SET_CAPACITY = 128
 #: A contact whose forces are all below this [N, N m] is unloaded, in a learned active set.
-_UNLOADED = 1e-7
+UNLOADED_FORCE = 1e-7
+#: The least characteristic length [m] the torque rows are divided by (every contact at
+#: the object's origin), so that its inverse stays finite.
+MIN_LENGTH = 1e-300
 
 
 class ForceStatus(enum.Enum):
@@ -174,7 +177,7 @@ class ContactForces:
 
     def __post_init__(self) -> None:
         for name in ("forces", "w_ext", "residual_wrench"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
+            object.__setattr__(self, name, read_only(getattr(self, name)))
 
     def __bool__(self) -> bool:
         return self.status is ForceStatus.OPTIMAL
@@ -222,7 +225,7 @@ class ContactForcesBatch:
 
     ``batch[i]`` is the :class:`ContactForces` of wrench i, equal (to the solver's
     tolerance) to ``solver.solve(W_ext[i])``; iterating gives them in order.
-    Arrays are read-only.
+    The arrays are made read-only in place: the batch takes arrays of its own.
 
     Attributes:
         status: :class:`ForceStatus` of each wrench (N,) (an object array).
@@ -249,9 +252,15 @@ class ContactForcesBatch:
     grasp: Grasp
 
     def __post_init__(self) -> None:
-        for name in ("status", "forces", "w_ext", "residual_wrench", "margin", "certified"):
-            getattr(self, name).flags.writeable = False
-        self.iterations.flags.writeable = False
+        freeze(
+            self.status,
+            self.forces,
+            self.w_ext,
+            self.residual_wrench,
+            self.margin,
+            self.certified,
+            self.iterations,
+        )
 
     def __len__(self) -> int:
         return len(self.status)
@@ -307,19 +316,6 @@ class ContactForcesBatch:
         ).reshape(len(self), len(self.grasp))
 
 
-def _frozen(a: Any) -> np.ndarray:
-    """``a`` itself if it is a read-only float array over read-only memory, else a read-only
-    copy (what the solver creates is not copied again; the caller's arrays are)."""
-    if (
-        type(a) is np.ndarray
-        and a.dtype == np.float64
-        and not a.flags.writeable
-        and (a.base is None or (type(a.base) is np.ndarray and not a.base.flags.writeable))
-    ):
-        return a
-    return read_only(a)
-
-
 def _margin(H_f: np.ndarray) -> float:
     """The smallest polyhedral margin ``-max(H f)`` [N] (read at ``argmax``, which costs
     less than ``max``)."""
@@ -367,16 +363,17 @@ def _weights(weights: npt.ArrayLike, m: int) -> np.ndarray:
     return W / W.max()
 
 
-def _wrench(w_ext: npt.ArrayLike) -> np.ndarray:
-    """``w_ext`` as a finite (6,) float array, checked cheaply (it is on the re-solve path):
-    ``|w| <= MAX_LOAD`` passes finite loads within the limit (NaN and inf fail it), the full
-    checks decide the rest."""
-    if isinstance(w_ext, np.ndarray) and w_ext.dtype == float and w_ext.shape == (6,):
-        if math.hypot(*w_ext.tolist()) <= MAX_LOAD:
-            return w_ext
-    w = as_array("w_ext", w_ext, (6,))  # raises ShapeError, NonFiniteError, InvalidValueError
-    if np.abs(w).max() > MAX_LOAD:
-        raise InvalidValueError("w_ext", w, f"loads of at most {MAX_LOAD:g} [N, N m]")
+def _wrenches(name: str, value: npt.ArrayLike, shape: tuple[int | None, ...]) -> np.ndarray:
+    """``value`` as finite float wrenches of ``shape`` [N, N m] whose every entry is at
+    most :data:`~statics.limits.MAX_LOAD` in magnitude: the one rule of every wrench input.
+
+    Raises:
+        ShapeError, NonFiniteError: as :func:`~statics.validation.as_array` raises them.
+        InvalidValueError: an entry over the bound.
+    """
+    w = as_array(name, value, shape)
+    if w.size and np.abs(w).max() > MAX_LOAD:
+        raise InvalidValueError(name, w, f"loads of at most {MAX_LOAD:g} [N, N m]")
     return w
 
 
@@ -414,7 +411,7 @@ class ContactForceSolver:
         weights: npt.ArrayLike | None = None,
         normal_bounds: npt.ArrayLike | None = None,
         max_normal_force: float | None = None,
-        eps: float = 1e-9,
+        eps: float = DEFAULT_EPS,
         max_iter: int | None = None,
         solver: QpSolver | str = QpSolver.PIQP,
     ) -> None:
@@ -432,24 +429,22 @@ class ContactForceSolver:
         self._G = grasp.grasp_map()
         # Equilibrium rows as [f; tau / L] (L: the largest contact distance) in the QP:
         # the same constraint, solved equally well in any unit of length.
-        length = max(float(np.abs(self._G[3:]).max()), 1e-300)
-        self._rows = np.array([1.0, 1.0, 1.0, 1.0 / length, 1.0 / length, 1.0 / length])
-        self._b_of_w = -self._rows  # b = _b_of_w * w_ext
+        length = max(float(np.abs(self._G[3:]).max()), MIN_LENGTH)
+        rows = np.array([1.0, 1.0, 1.0, 1.0 / length, 1.0 / length, 1.0 / length])
+        self._b_of_w = -rows  # b = _b_of_w * w_ext
         self._H = grasp.face_matrix(edges, self.approximation)
         self.normal_bounds = _normal_bounds(grasp, normal_bounds, max_normal_force)
         self.solver = QpSolver.parse(solver)
         self._eps = eps
         self._max_iter = MAX_ITER[self.solver] if max_iter is None else max_iter
         m = grasp.dim
-        normal = np.array(
-            [s.start + c.model.normal_index for s, c in zip(grasp.slices, grasp.contacts)]
-        )
+        normal = [s.start + c.model.normal_index for s, c in zip(grasp.slices, grasp.contacts)]
         x_lower, x_upper = np.full(m, -np.inf), np.full(m, np.inf)
         x_lower[normal], x_upper[normal] = self.normal_bounds[:, 0], self.normal_bounds[:, 1]
 
         if self.objective is Objective.MIN_NORM:
             P, c = np.eye(m) if weights is None else np.diag(_weights(weights, m)), np.zeros(m)
-            A, G_in = self._rows[:, None] * self._G, self._H
+            A, G_in = rows[:, None] * self._G, self._H
         else:
             if weights is not None:
                 raise InvalidValueError("weights", weights, "None for 'max_margin'")
@@ -458,56 +453,47 @@ class ContactForceSolver:
                     "max_normal_force", max_normal_force, "a finite bound [N] for 'max_margin'"
                 )
             P, c = np.zeros((m + 1, m + 1)), np.r_[np.zeros(m), -1.0]
-            A = np.hstack([self._rows[:, None] * self._G, np.zeros((6, 1))])
+            A = np.hstack([rows[:, None] * self._G, np.zeros((6, 1))])
             G_in = np.hstack([self._H, np.ones((self._H.shape[0], 1))])
             x_lower, x_upper = np.r_[x_lower, -np.inf], np.r_[x_upper, np.inf]
         self.sparse = self.solver is QpSolver.PIQP and m > SPARSE_ABOVE_DIM
-        self._problem = self._qp(P, c, A, np.zeros(6), G_in, x_lower, x_upper, "contact forces")
+        h = np.zeros(G_in.shape[0])
+        self._program = QuadraticProgram(P, c, A, np.zeros(6), G_in, h, x_lower, x_upper)
+        self._problem = self._qp(self._program, "contact forces")
         self._x_bounds = (x_lower[:m], x_upper[:m])
         self._least_violation: PiqpProblem | DaqpProblem | None = None
         self._GH = np.vstack([self._G, self._H])  # residual and margin in one product
         self._dim, self._max_margin = m, self.objective is Objective.MAX_MARGIN
-        self._P = P
         self._cache: ActiveSetCache | None = None
 
     @property
+    def kept_active_sets(self) -> int:
+        """How many optimal active sets :meth:`solve_many` keeps for re-use now (at most
+        :data:`ACTIVE_SET_CAPACITY`; 0 before its first call, for ``max_margin`` and for
+        a grasp map of rank < 6, whose sets are never kept)."""
+        return 0 if self._cache is None else len(self._cache)
+
     def _active_sets(self) -> ActiveSetCache | None:
-        """The min-norm family's active-set cache, built on first use (``solve_many``);
-        None for ``max_margin``."""
+        """The min-norm family's active-set cache, built on first use; None for
+        ``max_margin``."""
         if self.objective is not Objective.MIN_NORM:
             return None
         if self._cache is None:
-            self._cache = self._active_set_cache(self._P)
+            self._cache = self._active_set_cache()
         return self._cache
 
-    def _qp(
-        self,
-        P: np.ndarray,
-        c: np.ndarray,
-        A: np.ndarray | None,
-        b: np.ndarray | None,
-        G_in: np.ndarray,
-        x_lower: np.ndarray,
-        x_upper: np.ndarray,
-        name: str,
-    ) -> PiqpProblem | DaqpProblem:
+    def _qp(self, program: QuadraticProgram, name: str) -> PiqpProblem | DaqpProblem:
+        """``program`` set up in this solver's QP solver, with its options."""
         return qp_problem(
             self.solver,
-            P,
-            c,
-            A,
-            b,
-            G_in,
-            np.zeros(G_in.shape[0]),
-            x_lower,
-            x_upper,
+            program,
             sparse=self.sparse,
             eps=self._eps,
             max_iter=self._max_iter,
             name=name,
         )
 
-    def _active_set_cache(self, P: np.ndarray) -> ActiveSetCache:
+    def _active_set_cache(self) -> ActiveSetCache:
         """The min-norm problem as a family in ``b = -w_ext``: faces ``H f <= 0``, then the
         normal bounds that the cones do not imply (``f_z >= f_min > 0``, ``f_z <= f_max``).
         A grasp map of rank < 6 makes every KKT matrix singular: no sets are kept."""
@@ -525,7 +511,8 @@ class ContactForceSolver:
             blocks.append(Block(entries, slice(row, row + cone.faces.shape[0]), cone.span))
             row += cone.faces.shape[0]
         capacity = ACTIVE_SET_CAPACITY if numerical_rank(self._G) == 6 else 0
-        return ActiveSetCache(P, self._G, C, d, blocks, SOLUTION_TOLERANCE, _UNLOADED, capacity)
+        tolerances = SOLUTION_TOLERANCE, UNLOADED_FORCE
+        return ActiveSetCache(self._program.P, self._G, C, d, blocks, *tolerances, capacity)
 
     def solve(
         self, w_ext: npt.ArrayLike, raise_on_failure: bool = False, polish: bool = False
@@ -540,7 +527,7 @@ class ContactForceSolver:
             NoSolutionError: the status is not ``OPTIMAL`` and ``raise_on_failure``.
         """
         start = time.perf_counter()
-        w = _wrench(w_ext)
+        w = _wrenches("w_ext", w_ext, (6,))
         result = self._solve(w)
         if polish:
             result = self._polished(result, w, start)
@@ -551,19 +538,24 @@ class ContactForceSolver:
     def _polished(self, result: ContactForces, w: np.ndarray, start: float) -> ContactForces:
         """``result`` of the main QP's last solve, with the exact optimum of its active set
         where that certifies it (min-norm; otherwise ``result`` itself)."""
-        cache = self._active_sets
+        cache = self._active_sets()
         if cache is None or result.status is not ForceStatus.OPTIMAL:
             return result
         f = cache.polish(result.forces, self._problem.duals()[1], -w)
         if f is None:
             return result
-        f.setflags(write=False)
         GH_f = self._GH.dot(f)
         return self._result(result.status, f, GH_f, w, _margin(GH_f[6:]), result.iterations, start)
 
     def _solve(self, w: np.ndarray) -> ContactForces:
         """The forces for a checked wrench (the main QP's duals: ``self._problem.duals()``)."""
         start = time.perf_counter()
+        status, f, GH_f, margin, iterations = self._forces(w)
+        return self._result(status, f, GH_f, w, margin, iterations, start)
+
+    def _forces(self, w: np.ndarray) -> tuple[ForceStatus, np.ndarray, np.ndarray, float, int]:
+        """What :meth:`_solve` finds for a checked wrench, before its result is built: the
+        status, the forces ``f`` (read-only), their ``[G; H] f``, the margin, iterations."""
         solver_status, x, iterations = self._problem.resolve(b=self._b_of_w * w)
         status = _FORCE_STATUS[solver_status]
         f = x[: self._dim] if self._max_margin else x  # max_margin: x = (f, t)
@@ -583,7 +575,7 @@ class ContactForceSolver:
             margin = _margin(GH_f[6:])
             if least_status is not SolverStatus.OPTIMAL:
                 status = failure_status(least_status)
-        return self._result(status, f, GH_f, w, margin, iterations, start)
+        return status, f, GH_f, margin, iterations
 
     def _result(
         self,
@@ -595,26 +587,21 @@ class ContactForceSolver:
         iterations: int,
         start: float,
     ) -> ContactForces:
-        """The result of forces ``f`` (read-only) for the wrench ``w``, with ``GH_f``
-        their ``[G; H] f``; ``start``: when the solve began."""
-        residual = GH_f[:6] + w
-        w_ext = w.copy()
-        residual.setflags(False)  # fresh arrays made read-only: results keep them uncopied
-        w_ext.setflags(False)
-        fields = {
-            "status": status,
-            "forces": f,
-            "w_ext": w_ext,
-            "residual_wrench": residual,
-            "margin": margin,
-            "objective": self.objective,
-            "approximation": self.approximation,
-            "edges": self.edges,
-            "solve_time": time.perf_counter() - start,
-            "iterations": iterations,
-            "grasp": self.grasp,
-        }
-        return trusted(ContactForces, fields)
+        """The result of forces ``f`` for the wrench ``w``, with ``GH_f`` their
+        ``[G; H] f``; ``start``: when the solve began."""
+        return ContactForces(
+            status=status,
+            forces=f,
+            w_ext=w,
+            residual_wrench=GH_f[:6] + w,
+            margin=margin,
+            objective=self.objective,
+            approximation=self.approximation,
+            edges=self.edges,
+            solve_time=time.perf_counter() - start,
+            iterations=iterations,
+            grasp=self.grasp,
+        )
 
     def solve_many(self, W_ext: npt.ArrayLike, polish: bool = False) -> ContactForcesBatch:
         """Contact forces for each row of ``W_ext`` (N, 6) [N, N m], as one batch.
@@ -630,7 +617,7 @@ class ContactForceSolver:
         whichever wrenches came before it; min-norm only). ``max_margin`` problems (LPs)
         all go to the QP solver.
         """
-        W = as_array("W_ext", W_ext, (None, 6))
+        W = _wrenches("W_ext", W_ext, (None, 6))
         start = time.perf_counter()
         N, m = len(W), self.grasp.dim
         status = np.full(N, ForceStatus.OPTIMAL, dtype=object)
@@ -638,21 +625,20 @@ class ContactForceSolver:
         margin = np.zeros(N)
         iterations = np.zeros(N, dtype=int)
 
-        def solve_one(i: int) -> Optimum:
-            result = self._solve(W[i])
-            status[i], forces[i], margin[i] = result.status, result.forces, result.margin
-            iterations[i] = result.iterations
-            if result.status is not ForceStatus.OPTIMAL:
+        def solve_one(i: int) -> QpOptimum | None:
+            status[i], f, _, margin[i], iterations[i] = self._forces(W[i])
+            forces[i] = f
+            if status[i] is not ForceStatus.OPTIMAL:
                 return None
-            return result.forces, lambda: self._problem.duals()[1]  # the main QP's last solve
+            return f, lambda: self._problem.duals()[1]  # the main QP's last solve
 
-        cache = self._active_sets
+        cache = self._active_sets()
         if cache is None:
             certified = np.zeros(N, dtype=bool)
             for i in range(N):
                 solve_one(i)
         else:
-            certified, X = solve_family(cache, -W, solve_one, polish)
+            certified, X = cache.solve(-W, solve_one, polish)
             forces[certified] = X[certified]
             margin[certified] = -(forces[certified] @ self._H.T).max(axis=1)
         return ContactForcesBatch(
@@ -673,16 +659,11 @@ class ContactForceSolver:
     def _least_violation_forces(self, w_ext: np.ndarray) -> Primal:
         """``min ||G f + w_ext||^2`` over forces in the cones and bounds (always feasible)."""
         if self._least_violation is None:
-            m = self.grasp.dim
-            self._least_violation = self._qp(
-                self._G.T @ self._G + _LEAST_VIOLATION_REG * np.eye(m),
-                np.zeros(m),
-                None,
-                None,
-                self._H,
-                *self._x_bounds,
-                "least-violation forces",
-            )
+            m, (lower, upper) = self.grasp.dim, self._x_bounds
+            P = self._G.T @ self._G + _LEAST_VIOLATION_REG * np.eye(m)
+            H, h = self._H, np.zeros(self._H.shape[0])
+            program = QuadraticProgram(P, np.zeros(m), G=H, h=h, x_lower=lower, x_upper=upper)
+            self._least_violation = self._qp(program, "least-violation forces")
         return self._least_violation.resolve(c=self._G.T @ w_ext)
 
 

@@ -80,8 +80,8 @@ from statics.model.cones import (
 from statics.model.contacts import Contact, ContactModel, check_friction
 from statics.model.grasp import Grasp
 from statics.scratch import thread_data
-from statics.solvers import PiqpProblem, Solution, SolverStatus
-from statics.solvers.vertex import LpBatch, Optimum, VertexCache
+from statics.solvers import PiqpProblem, QuadraticProgram, Solution, SolverStatus
+from statics.solvers.vertex import LpBatch, LpOptimum, VertexCache
 from statics.types import HeldObject, Robot
 from statics.validation import (
     PoseField,
@@ -723,7 +723,7 @@ def _lp(
     f_lower, f_upper = d.bounds(f_max)
     c = np.zeros(m + 1)
     c[m] = -1.0 if maximise else 1.0
-    return PiqpProblem(
+    program = QuadraticProgram(
         np.zeros((m + 1, m + 1)),
         c,
         np.hstack([d.G, y_equality[:, None]]),
@@ -732,8 +732,8 @@ def _lp(
         h,
         np.append(f_lower, y_bounds[0]),
         np.append(f_upper, y_bounds[1]),
-        name=name,
     )
+    return PiqpProblem(program, name=name)
 
 
 def _utilisation_lp(d: _Design, w_ext: np.ndarray) -> Solution:
@@ -755,7 +755,7 @@ def _utilisation_lp(d: _Design, w_ext: np.ndarray) -> Solution:
 def _min_norm_within(d: _Design, w_ext: np.ndarray, utilisation: float) -> Solution:
     """Min-norm forces with ``|g + T f| <= utilisation limits`` (and cones, equilibrium)."""
     G_in, h = d.joint_rows(None, utilisation)
-    return PiqpProblem(
+    program = QuadraticProgram(
         np.eye(d.m),
         np.zeros(d.m),
         d.G,
@@ -763,8 +763,8 @@ def _min_norm_within(d: _Design, w_ext: np.ndarray, utilisation: float) -> Solut
         G_in,
         h,
         *d.bounds(),
-        name="torque-aware forces",
-    ).solve()
+    )
+    return PiqpProblem(program, name="torque-aware forces").solve()
 
 
 def _max_margin(d: _Design, w_ext: np.ndarray) -> Solution:
@@ -947,8 +947,8 @@ def _solve_capacity(lps: LpBatch, vertices: VertexCache) -> tuple[list[CapacityS
     free = np.full(n, np.inf)
     found: dict[int, np.ndarray] = {}
 
-    def solve_one(i: int) -> Optimum | None:
-        solution = PiqpProblem(
+    def solve_one(i: int) -> LpOptimum | None:
+        program = QuadraticProgram(
             np.zeros((n, n)),
             lps.c,
             lps.A[i],
@@ -957,8 +957,8 @@ def _solve_capacity(lps: LpBatch, vertices: VertexCache) -> tuple[list[CapacityS
             lps.d[i],
             -free,
             free,
-            name="capacity",
-        ).solve()
+        )
+        solution = PiqpProblem(program, name="capacity").solve()
         if solution.status is SolverStatus.INFEASIBLE:
             statuses[i] = CapacityStatus.NONE
         elif not solution:

@@ -33,7 +33,9 @@ to the residual of the KKT solve, which is bounded once per set (per
 
 The cache keeps the sets that solvers found (:meth:`ActiveSetCache.learn`),
 at most ``capacity`` of them; :meth:`ActiveSetCache.certify_proven` tries the
-sets that have certified problems before, most hits first.
+sets that have certified problems before, most hits first, and
+:meth:`ActiveSetCache.solve` runs the certified re-solve loop of
+:mod:`statics.solvers.family` on a batch of right-hand sides.
 """
 
 from __future__ import annotations
@@ -46,6 +48,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from statics.solvers import dense
+from statics.solvers.family import solve_certified
+
+#: What a solver returns for one problem of the family: its optimum and a reader of its
+#: inequality multipliers (called, if at all, before the solver's next problem).
+QpOptimum = tuple[np.ndarray, Callable[[], np.ndarray]]
 
 
 @dataclass(frozen=True)
@@ -109,9 +116,6 @@ class ActiveSetCache:
         self._row_block = np.full(C.shape[0], -1)
         for i, block in enumerate(self._blocks):
             self._row_block[block.rows] = i
-        self._stacked: (
-            tuple[list[bytes], np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
-        ) = None
 
     def __len__(self) -> int:
         return len(self._entries)
@@ -166,6 +170,17 @@ class ActiveSetCache:
             return None
         ok, X = self.certify(key, b[None])
         return X[0].copy() if ok[0] else None
+
+    def solve(
+        self, B: np.ndarray, solve_one: Callable[[int], QpOptimum | None], polish: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Solve the problems of ``B`` (N, p) in order by the certified re-solve loop
+        (:func:`statics.solvers.family.solve_certified`): the proven sets first, then
+        ``solve_one(i)`` (the solver: its optimum, or None without one), whose set is
+        learned and probed on the remaining problems. ``polish``: every solver optimum whose
+        own set certifies it is replaced by that exact optimum. Returns the certified mask
+        (N,) and the certified optima (N, n) (zero rows where the answer is the solver's)."""
+        return solve_certified(_RightHandSides(self, B, polish), len(B), solve_one, polish)
 
     def _add(self, zero: np.ndarray, active: np.ndarray) -> bytes:
         """The key of the set with blocks ``zero`` at zero and rows ``active``, added if new."""
@@ -308,79 +323,32 @@ CHECK_ROWS = 64
 #: Most corrections of a learned set that fails on its own problem.
 REPAIRS = 3
 
-#: Problems per chunk of :func:`solve_family`.
-CHUNK = 4096
-#: A solver's set is tried on the rest of its chunk after every solve while such tries
-#: certify something; after a try that certified nothing the solves between tries grow,
-#: up to this many (so that families where every problem has its own set pay little:
-#: at 16 x 32 with random wrenches, under 2 % of the solves' time).
-MAX_PROBE_INTERVAL = 256
-#: Growth of the solves between tries after one that certified nothing, until a try
-#: certifies something; from then on they double (the family's sets recur).
-PROBE_GROWTH = 4
 
-#: What a solver returns for one problem: its optimum and a reader of its inequality
-#: multipliers (called, if at all, before the solver's next problem), or None.
-Optimum = tuple[np.ndarray, Callable[[], np.ndarray]] | None
+class _RightHandSides:
+    """The problems ``B`` (N, p) of a cache's family: the :class:`CertifiedFamily` of
+    :meth:`ActiveSetCache.solve` (``polish``: :meth:`learn` also certifies the learned
+    set on its own problem)."""
 
+    def __init__(self, cache: ActiveSetCache, B: np.ndarray, polish: bool) -> None:
+        self.cache, self.B, self.polish = cache, B, polish
 
-def solve_family(
-    cache: ActiveSetCache,
-    B: np.ndarray,
-    solve_one: Callable[[int], Optimum],
-    polish: bool = False,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Solve the problems of ``B`` (N, p) in order, in chunks: first with the proven sets
-    of the cache, then each remaining one with ``solve_one(i)`` (the solver), whose set is
-    learned and tried on the chunk's remaining problems (see :data:`MAX_PROBE_INTERVAL`).
-    With ``polish`` every solver's optimum is learned and, where its set certifies its own
-    problem, replaced by that exact optimum. Returns the certified mask (N,) and the
-    certified optima (N, n) (the rows of problems whose answers are the solver's are zero)."""
-    N = len(B)
-    certified = np.zeros(N, dtype=bool)
-    X = np.zeros((N, cache.dim))
-    interval, since_try, growth = 1, 0, PROBE_GROWTH
-    for start in range(0, N, CHUNK):
-        pending = np.arange(start, min(N, start + CHUNK))
-        ok, x = cache.certify_proven(B[pending])
-        certified[pending[ok]] = True
-        X[pending[ok]] = x
-        pending = pending[~ok]
-        while pending.size:
-            i, pending = pending[0], pending[1:]
-            optimum = solve_one(int(i))
-            since_try += 1
-            probe = pending.size > 0 and since_try >= interval
-            if optimum is None or not (polish or probe):
-                continue
-            x_i, multipliers = optimum
-            learned = cache.learn(x_i, multipliers(), B[i])
-            if learned is None:
-                continue
-            if polish:
-                _accept(cache, learned, B, np.array([i]), certified, X)
-            if not probe:
-                continue
-            before = pending.size
-            pending = _accept(cache, learned, B, pending, certified, X)
-            hit = pending.size < before
-            growth = 2 if hit else growth  # sets recur here: keep trying them often
-            interval = 1 if hit else min(growth * interval, MAX_PROBE_INTERVAL)
-            since_try = 0
-    return certified, X
+    @property
+    def dim(self) -> int:
+        return self.cache.dim
 
+    def certify_kept(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.cache.certify_proven(self.B[index])
 
-def _accept(
-    cache: ActiveSetCache,
-    key: bytes,
-    B: np.ndarray,
-    pending: np.ndarray,
-    certified: np.ndarray,
-    X: np.ndarray,
-) -> np.ndarray:
-    """Certify what ``key`` can among ``pending``; the indices still pending."""
-    ok, x = cache.certify(key, B[pending])
-    done = pending[ok]
-    certified[done] = True
-    X[done] = x
-    return pending[~ok]
+    def learn(self, i: int, optimum: QpOptimum) -> tuple[bytes, np.ndarray | None] | None:
+        x, multipliers = optimum
+        b = self.B[i]
+        key = self.cache.learn(x, multipliers(), b)
+        if key is None:
+            return None
+        if not self.polish:
+            return key, None
+        ok, X = self.cache.certify(key, b[None])
+        return key, (X[0] if ok[0] else None)
+
+    def certify(self, learned: bytes, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.cache.certify(learned, self.B[index])

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from statics.choices import Choice
 from statics.solvers.daqp_ import DaqpProblem
 from statics.solvers.piqp_ import PiqpProblem
+from statics.solvers.program import QuadraticProgram
 
 
 class QpSolver(Choice):
@@ -19,21 +18,10 @@ class QpSolver(Choice):
 
 
 def qp_problem(
-    solver: QpSolver,
-    P: np.ndarray,
-    c: np.ndarray,
-    A: np.ndarray | None,
-    b: np.ndarray | None,
-    G: np.ndarray | None,
-    h: np.ndarray | None,
-    x_lower: np.ndarray,
-    x_upper: np.ndarray,
-    *,
-    sparse: bool = False,
-    **options: Any,
+    solver: QpSolver, program: QuadraticProgram, *, sparse: bool = False, **options: Any
 ) -> PiqpProblem | DaqpProblem:
-    """The problem set up in ``solver`` (``sparse`` is PIQP's; DAQP is always dense);
+    """``program`` set up in ``solver`` (``sparse`` is PIQP's; DAQP is always dense);
     ``options``: ``eps``, ``max_iter``, ``name``."""
     if solver is QpSolver.DAQP:
-        return DaqpProblem(P, c, A, b, G, h, x_lower, x_upper, **options)
-    return PiqpProblem(P, c, A, b, G, h, x_lower, x_upper, sparse=sparse, **options)
+        return DaqpProblem(program, **options)
+    return PiqpProblem(program, sparse=sparse, **options)

@@ -21,11 +21,11 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from statics.exceptions import MissingDependencyError, SolverError
+from statics.solvers.program import DEFAULT_EPS, QuadraticProgram
 from statics.solvers.result import Primal, Solution, SolverStatus
-from statics.validation import trusted
+from statics.validation import freeze
 
 #: DAQP's exit flags (its documentation, "exitflag").
 _STATUS = {
@@ -62,8 +62,11 @@ class DaqpProblem:
     """One QP (or LP, ``P = 0``) in a DAQP workspace; :meth:`update` then :meth:`solve`
     (or :meth:`resolve`).
 
-    Args: as :class:`statics.solvers.PiqpProblem` (dense only): ``eps`` is DAQP's
-    primal feasibility tolerance, ``max_iter`` its iteration limit.
+    Args:
+        program: the problem's data (copied into DAQP's workspace; dense only).
+        eps: DAQP's primal feasibility tolerance.
+        max_iter: its iteration limit.
+        name: what the problem computes, in messages.
 
     Raises:
         MissingDependencyError: ``daqp`` is not installed (extra ``fast``).
@@ -75,29 +78,24 @@ class DaqpProblem:
 
     def __init__(
         self,
-        P: np.ndarray,
-        c: np.ndarray,
-        A: np.ndarray | None,
-        b: np.ndarray | None,
-        G: np.ndarray | None,
-        h: np.ndarray | None,
-        x_lower: npt.ArrayLike,
-        x_upper: npt.ArrayLike,
+        program: QuadraticProgram,
         *,
-        eps: float = 1e-9,
+        eps: float = DEFAULT_EPS,
         max_iter: int = 1000,
         name: str = "qp",
     ) -> None:
         daqp = require_daqp()
         self.name = name
-        n = len(c)
-        rows = [np.zeros((0, n)) if M is None else np.asarray(M, dtype=float) for M in (A, G)]
+        n = program.dim
+        rows = [np.zeros((0, n)) if M is None else M for M in (program.A, program.G)]
         self._p, self._q = rows[0].shape[0], rows[1].shape[0]
-        b_ = np.zeros(0) if b is None else np.asarray(b, dtype=float)
-        h_ = np.zeros(0) if h is None else np.asarray(h, dtype=float)
+        b = np.zeros(0) if program.b is None else program.b
+        h = np.zeros(0) if program.h is None else program.h
+        x_lower = np.full(n, -np.inf) if program.x_lower is None else program.x_lower
+        x_upper = np.full(n, np.inf) if program.x_upper is None else program.x_upper
         # Rows: the n simple bounds first (DAQP's convention), then A, then G.
-        self._upper = np.r_[np.asarray(x_upper, dtype=float), b_, h_]
-        self._lower = np.r_[np.asarray(x_lower, dtype=float), b_, np.full(self._q, -np.inf)]
+        self._upper = np.r_[x_upper, b, h]
+        self._lower = np.r_[x_lower, b, np.full(self._q, -np.inf)]
         sense = np.full(n + self._p + self._q, _INEQUALITY, dtype=np.int32)
         sense[n : n + self._p] = _EQUALITY
         self._n = n
@@ -106,8 +104,8 @@ class DaqpProblem:
         self._model = daqp.Model()
         self._model.settings = {"primal_tol": eps, "iter_limit": max_iter}
         flag, _ = self._model.setup(
-            np.array(P, dtype=float),
-            np.array(c, dtype=float),
+            np.array(program.P),
+            np.array(program.c),
             np.vstack(rows),
             self._upper,
             self._lower,
@@ -143,18 +141,17 @@ class DaqpProblem:
         flag, x, info = self._solve()
         solve_time = time.perf_counter() - start
         y, z = self.duals()
-        fields = {
-            "status": _STATUS.get(flag, SolverStatus.NUMERICAL_ERROR),
-            "x": x,
-            "y": y,
-            "z": z,
-            "iterations": int(info["iterations"]),
-            "solve_time": solve_time,
-            "solver": self.solver,
-            "raw_status": int(flag),
-            "message": _MESSAGES.get(flag, f"exit flag {flag}"),
-        }
-        return trusted(Solution, fields)
+        return Solution(
+            status=_STATUS.get(flag, SolverStatus.NUMERICAL_ERROR),
+            x=x,
+            y=y,
+            z=z,
+            iterations=int(info["iterations"]),
+            solve_time=solve_time,
+            solver=self.solver,
+            raw_status=int(flag),
+            message=_MESSAGES.get(flag, f"exit flag {flag}"),
+        )
 
     def resolve(
         self,
@@ -182,6 +179,5 @@ class DaqpProblem:
             # problem): its flag, not the solve's, is the answer.
             flag = self._update_flag
         self._lam = info["lam"]
-        x.setflags(write=False)  # fresh arrays on every solve: no copies
-        self._lam.setflags(write=False)
+        freeze(x, self._lam)  # fresh arrays on every solve: no copies
         return flag, x, info

@@ -19,13 +19,17 @@ import numpy as np
 import piqp
 import scipy.sparse as sp
 
+from statics.solvers.program import DEFAULT_EPS, QuadraticProgram
 from statics.solvers.result import Primal, Solution, SolverStatus
-from statics.validation import trusted
+from statics.validation import freeze
 
 #: Lowest PIQP accepted: ``setup`` and ``update`` take ``h_l`` and ``h_u`` (nine
 #: arguments) from 0.6, and 0.6 stops at its iteration limit on infeasible
 #: contact-force problems where 0.7 reports them infeasible.
 PIQP_MIN_VERSION = (0, 7)
+#: PIQP's relative tolerances as a fraction of its absolute one, ``eps`` (its stopping
+#: test adds ``eps_rel`` times the size of the data: a tenth keeps that below ``eps`` up to 10).
+RELATIVE_EPS = 0.1
 
 _STATUS = {
     piqp.PIQP_SOLVED: SolverStatus.OPTIMAL,
@@ -54,17 +58,17 @@ check_piqp_version(piqp.__version__)
 
 
 def piqp_solver(
-    eps: float = 1e-9, max_iter: int = 200, sparse: bool = False
+    eps: float = DEFAULT_EPS, max_iter: int = 200, sparse: bool = False
 ) -> piqp.DenseSolver | piqp.SparseSolver:
     """A quiet PIQP solver (dense, or sparse) with the given tolerance and iteration limit."""
     solver = piqp.SparseSolver() if sparse else piqp.DenseSolver()
     solver.settings.verbose = False
     solver.settings.eps_abs = eps
-    solver.settings.eps_rel = eps * 1e-1
+    solver.settings.eps_rel = eps * RELATIVE_EPS
     # The duality gap to the same tolerance: PIQP's default (1e-8) stops the sparse
     # interface with forces off by up to 3e-5 N on 5 to 16 soft fingers.
     solver.settings.eps_duality_gap_abs = eps
-    solver.settings.eps_duality_gap_rel = eps * 1e-1
+    solver.settings.eps_duality_gap_rel = eps * RELATIVE_EPS
     solver.settings.max_iter = max_iter
     return solver
 
@@ -79,10 +83,7 @@ class PiqpProblem:
     (or :meth:`resolve`).
 
     Args:
-        P: (n, n) positive semi-definite cost; c: (n,) linear cost.
-        A, b: equalities (p, n), (p,), or both None.
-        G, h: inequalities ``G x <= h`` (q, n), (q,), or both None.
-        x_lower, x_upper: variable bounds (n,) (``-inf``/``inf`` for none).
+        program: the problem's data (copied into PIQP).
         sparse: PIQP's sparse interface instead of the dense one.
         eps, max_iter: tolerance and iteration limit.
         name: what the problem computes, in messages (``"contact forces"``...).
@@ -90,40 +91,30 @@ class PiqpProblem:
 
     def __init__(
         self,
-        P: np.ndarray,
-        c: np.ndarray,
-        A: np.ndarray | None,
-        b: np.ndarray | None,
-        G: np.ndarray | None,
-        h: np.ndarray | None,
-        x_lower: np.ndarray,
-        x_upper: np.ndarray,
+        program: QuadraticProgram,
         *,
         sparse: bool = False,
-        eps: float = 1e-9,
+        eps: float = DEFAULT_EPS,
         max_iter: int = 200,
         name: str = "qp",
     ) -> None:
         self.name = name
         self.sparse = sparse
         self.solver = f"piqp {'sparse' if sparse else 'dense'}"
+        A, G = program.A, program.G
         self._p = 0 if A is None else A.shape[0]
         self._piqp = piqp_solver(eps, max_iter, sparse)
         self._piqp.setup(
-            piqp_matrix(P, sparse),
-            np.asarray(c, dtype=float),
+            piqp_matrix(program.P, sparse),
+            program.c,
             None if A is None else piqp_matrix(A, sparse),
-            b,
+            program.b,
             None if G is None else piqp_matrix(G, sparse),
             None,
-            h,
-            x_lower,
-            x_upper,
+            program.h,
+            program.x_lower,
+            program.x_upper,
         )
-        # PIQP's result and its info: views of the solver's own members, which every solve
-        # overwrites (kept, so that each read does not wrap them anew).
-        self._result = self._piqp.result
-        self._info = self._result.info
 
     def update(
         self,
@@ -141,21 +132,21 @@ class PiqpProblem:
         raw_status = self._piqp.solve()
         solve_time = time.perf_counter() - start
         status, code, message = _STATUSES[raw_status.value]
-        x = self._result.x.copy()  # read-only copies: the next solve overwrites PIQP's
-        x.setflags(write=False)
+        result = self._piqp.result
+        x = result.x.copy()  # copies: the next solve overwrites PIQP's
+        freeze(x)
         y, z = self.duals()
-        fields = {
-            "status": status,
-            "x": x,
-            "y": y,
-            "z": z,
-            "iterations": self._info.iter,
-            "solve_time": solve_time,
-            "solver": self.solver,
-            "raw_status": code,
-            "message": message,
-        }
-        return trusted(Solution, fields)
+        return Solution(
+            status=status,
+            x=x,
+            y=y,
+            z=z,
+            iterations=result.info.iter,
+            solve_time=solve_time,
+            solver=self.solver,
+            raw_status=code,
+            message=message,
+        )
 
     def resolve(
         self,
@@ -168,14 +159,16 @@ class PiqpProblem:
         times or messages: :meth:`duals` reads the duals of this solve until the next)."""
         self._piqp.update(c=c, b=b, h_u=h)
         raw_status = self._piqp.solve()
-        x = self._result.x.copy()
-        x.setflags(False)
-        return _STATUSES[raw_status.value][0], x, self._info.iter
+        result = self._piqp.result
+        x = result.x.copy()
+        freeze(x)
+        return _STATUSES[raw_status.value][0], x, result.info.iter
 
     def duals(self) -> tuple[np.ndarray, np.ndarray]:
         """Read-only copies of the last solve's duals: of the equalities, of the inequalities."""
-        yz = np.concatenate((self._result.y, self._result.z_u))
-        yz.setflags(write=False)
+        result = self._piqp.result
+        yz = np.concatenate((result.y, result.z_u))
+        freeze(yz)
         return yz[: self._p], yz[self._p :]
 
 

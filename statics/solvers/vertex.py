@@ -27,7 +27,9 @@ certified vertex equals the optimum of an interior-point solver to that
 solver's accuracy, and equals the vertex certified from another set of the
 same problem to rounding. Problems that no kept set certifies (a new active
 set, a non-unique optimum, no optimum) go to the solver, whose optimum
-(``x`` and the multipliers ``z`` of ``C x <= d``) teaches the cache its set.
+(``x`` and the multipliers ``z`` of ``C x <= d``) teaches the cache its set
+(:meth:`VertexCache.solve`: the certified re-solve loop of
+:mod:`statics.solvers.family`).
 """
 
 from __future__ import annotations
@@ -39,14 +41,17 @@ import numpy as np
 import scipy.linalg.lapack
 
 from statics.solvers import dense
+from statics.solvers.family import solve_certified
 
 #: Relative tolerance of every optimality condition (scaled per row by
 #: ``1 + |d_i| + |C_i| |x|``, and for the duals by ``1 + |c|``).
 VERTEX_TOLERANCE = 1e-9
 #: Multipliers below this fraction of the largest are not taken as strictly positive.
 POSITIVE_MULTIPLIER = 1e-9
-#: Most solver calls between two tries of a newly learned set on the remaining problems.
-MAX_PROBE_INTERVAL = 16
+#: Pivots of the basis' QR below this fraction of the first: the rows fix no vertex.
+BASIS_PIVOT_TOLERANCE = 1e-9
+#: The smallest first pivot the fraction is taken of (rows that are all zero fix nothing).
+PIVOT_FLOOR = 1e-300
 #: Active sets kept per family (the one with fewest hits leaves first).
 VERTEX_CAPACITY = 128
 
@@ -72,8 +77,8 @@ class LpBatch:
         return LpBatch(self.c, self.A[index], self.b[index], self.C[index], self.d[index])
 
 
-#: A solver's optimum of one problem: ``x`` and the multipliers ``z`` of ``C x <= d``.
-Optimum = tuple[np.ndarray, np.ndarray]
+#: What a solver returns for one problem: ``x`` and the multipliers ``z`` of ``C x <= d``.
+LpOptimum = tuple[np.ndarray, np.ndarray]
 
 
 @dataclass
@@ -169,7 +174,9 @@ def _basis(A: np.ndarray, C_R: np.ndarray, weights: np.ndarray) -> np.ndarray | 
     # LAPACK's pivoted QR itself (scipy.linalg.qr adds a workspace query and checks).
     R, pivots, _, _, info = scipy.linalg.lapack.dgeqp3((weights[:, None] * outside).T)
     diagonal = np.abs(np.diag(R))
-    if info != 0 or len(diagonal) < n - p or diagonal[n - p - 1] <= 1e-9 * max(diagonal[0], 1e-300):
+    if info != 0 or len(diagonal) < n - p:
+        return None
+    if diagonal[n - p - 1] <= BASIS_PIVOT_TOLERANCE * max(diagonal[0], PIVOT_FLOOR):
         return None
     return pivots[: n - p] - 1  # LAPACK's pivots count from 1
 
@@ -188,23 +195,30 @@ class VertexCache:
     def __len__(self) -> int:
         return len(self._sets)
 
-    def certify(
-        self, lps: LpBatch, scale: tuple[np.ndarray, np.ndarray] | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def certify(self, lps: LpBatch) -> tuple[np.ndarray, np.ndarray]:
         """Which problems a kept set certifies (N,) and their unique optima (N, n)
         (zero rows for the others): the sets with most hits are tried first."""
-        N, n = len(lps), len(lps.c)
-        done, X = np.zeros(N, dtype=bool), np.zeros((N, n))
-        scale = _scale(lps) if scale is None else scale
+        ok, x = self._kept(lps, np.arange(len(lps)), _scale(lps))
+        X = np.zeros((len(lps), len(lps.c)))
+        X[ok] = x
+        return ok, X
+
+    def _kept(
+        self, lps: LpBatch, index: np.ndarray, scale: tuple[np.ndarray, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The kept sets, most hits first, tried on the problems ``index`` (count,) of
+        ``lps`` (``scale``: :func:`_scale` of ``lps``): a mask over ``index`` of the
+        certified ones and their optima (certified, n)."""
+        done, X = np.zeros(len(index), dtype=bool), np.zeros((len(index), len(lps.c)))
         for s in sorted(self._sets.values(), key=lambda s: -s.hits):
             pending = np.flatnonzero(~done)
             if not pending.size:
                 break
-            ok, x = _certify(lps, s, pending, scale)
+            ok, x = _certify(lps, s, index[pending], scale)
             done[pending[ok]] = True
             X[pending[ok]] = x[ok]
             s.hits += int(ok.sum())
-        return done, X
+        return done, X[done]
 
     def learn(self, lp: LpBatch, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, _Set] | None:
         """The exact vertex of a solver's optimum ``x`` of the one problem ``lp``
@@ -231,35 +245,36 @@ class VertexCache:
         return vertex[0], s
 
     def solve(
-        self, lps: LpBatch, solve_one: Callable[[int], Optimum | None]
+        self, lps: LpBatch, solve_one: Callable[[int], LpOptimum | None]
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Every problem of ``lps``: the kept sets first, then, in order, each remaining
-        one by ``solve_one(i)`` (the solver's ``(x, z)``, or None without an
-        optimum), whose set is learned and tried on the problems still remaining (after
-        every solve while that finds some, then after 2, 4, ... up to
-        :data:`MAX_PROBE_INTERVAL` solves). Returns which problems have a certified
-        vertex (N,) and the vertices (N, n) (zero rows for the others, whose answers are
-        the solver's)."""
-        scale = _scale(lps)
-        certified, X = self.certify(lps, scale)
-        pending = np.flatnonzero(~certified)
-        interval, since_probe = 1, 0
-        while pending.size:
-            i, pending = int(pending[0]), pending[1:]
-            optimum = solve_one(i)
-            one = np.array([i])
-            learned = None if optimum is None else self.learn(lps.take(one), *optimum)
-            if learned is None:
-                continue
-            certified[i], X[i] = True, learned[0]
-            since_probe += 1
-            if not pending.size or since_probe < interval:
-                continue
-            ok, x = _certify(lps, learned[1], pending, scale)
-            certified[pending[ok]] = True
-            X[pending[ok]] = x[ok]
-            learned[1].hits += int(ok.sum())
-            pending = pending[~ok]
-            interval = 1 if ok.any() else min(2 * interval, MAX_PROBE_INTERVAL)
-            since_probe = 0
-        return certified, X
+        """Every problem of ``lps`` by the certified re-solve loop
+        (:func:`statics.solvers.family.solve_certified`): the kept sets first, then, in
+        order, each remaining one by ``solve_one(i)`` (the solver's ``(x, z)``, or None
+        without an optimum), whose set is learned, replaces the solver's answer with its
+        exact vertex where it certifies it, and is probed on the problems still remaining.
+        Returns which problems have a certified vertex (N,) and the vertices (N, n) (zero
+        rows for the others, whose answers are the solver's)."""
+        return solve_certified(_Lps(self, lps), len(lps), solve_one, polish=True)
+
+
+class _Lps:
+    """The problems of ``lps``: the :class:`CertifiedFamily` of :meth:`VertexCache.solve`."""
+
+    def __init__(self, cache: VertexCache, lps: LpBatch) -> None:
+        self.cache, self.lps, self.scale = cache, lps, _scale(lps)
+
+    @property
+    def dim(self) -> int:
+        return len(self.lps.c)
+
+    def certify_kept(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.cache._kept(self.lps, index, self.scale)
+
+    def learn(self, i: int, optimum: LpOptimum) -> tuple[_Set, np.ndarray] | None:
+        learned = self.cache.learn(self.lps.take(np.array([i])), *optimum)
+        return None if learned is None else (learned[1], learned[0])
+
+    def certify(self, learned: _Set, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ok, x = _certify(self.lps, learned, index, self.scale)
+        learned.hits += int(ok.sum())
+        return ok, x[ok]
