@@ -128,7 +128,7 @@ def _among(direction: np.ndarray, contact: Sequence[int], names: Sequence[str]) 
     shares = np.zeros(len(names))
     for value, i in zip(direction, contact):
         shares[i] += value * value
-    involved = [names[i] for i in np.flatnonzero(shares > INVOLVED_FRACTION * shares.max())]
+    involved = [names[int(i)] for i in np.flatnonzero(shares > INVOLVED_FRACTION * shares.max())]
     if len(involved) <= 2:
         return "between " + " and ".join(involved)
     return "among " + ", ".join(involved[:-1]) + " and " + involved[-1]

@@ -20,8 +20,8 @@ from statics.manipulator.budget.options import BudgetOptions
 from statics.manipulator.budget.result import CAPACITY_CEILING, Capacity, CapacityStatus
 from statics.manipulator.budget.steps import BINDING_TOLERANCE, Design, Loads, to_object
 from statics.model.grasp import Grasp
-from statics.solvers import PiqpProblem, SolverStatus
-from statics.solvers.vertex import LpBatch, Optimum, VertexCache
+from statics.solvers import PiqpProblem, QuadraticProgram, SolverStatus
+from statics.solvers.vertex import LpBatch, LpOptimum, VertexCache
 
 #: Relative distance below :data:`CAPACITY_CEILING` at which a capacity counts as unbounded.
 CEILING_TOLERANCE = 1e-9
@@ -67,18 +67,11 @@ def solve_capacity(lps: LpBatch, vertices: VertexCache) -> tuple[list[CapacitySt
     free = np.full(n, np.inf)
     found: dict[int, np.ndarray] = {}
 
-    def solve_one(i: int) -> Optimum | None:
-        solution = PiqpProblem(
-            np.zeros((n, n)),
-            lps.c,
-            lps.A[i],
-            lps.b[i],
-            lps.C[i],
-            lps.d[i],
-            -free,
-            free,
-            name="capacity",
-        ).solve()
+    def solve_one(i: int) -> LpOptimum | None:
+        program = QuadraticProgram(
+            np.zeros((n, n)), lps.c, lps.A[i], lps.b[i], lps.C[i], lps.d[i], -free, free
+        )
+        solution = PiqpProblem(program, name="capacity").solve()
         if solution.status is SolverStatus.INFEASIBLE:
             statuses[i] = CapacityStatus.NONE
         elif not solution:

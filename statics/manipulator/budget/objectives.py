@@ -29,7 +29,7 @@ from statics.analysis.forces import ContactForces, ContactForceSolver, ForceStat
 from statics.manipulator.budget.options import BudgetObjective, BudgetOptions
 from statics.manipulator.budget.steps import Design
 from statics.model.grasp import Grasp
-from statics.solvers import PiqpProblem, Solution, SolverStatus
+from statics.solvers import PiqpProblem, QuadraticProgram, Solution, SolverStatus
 
 #: Utilisation added to the torque-aware LP optimum when choosing the min-norm forces among them.
 TORQUE_AWARE_SLACK = 1e-7
@@ -61,7 +61,7 @@ def lp(
     f_lower, f_upper = d.bounds(f_max)
     c = np.zeros(m + 1)
     c[m] = -1.0 if maximise else 1.0
-    return PiqpProblem(
+    program = QuadraticProgram(
         np.zeros((m + 1, m + 1)),
         c,
         np.hstack([d.G, y_equality[:, None]]),
@@ -70,8 +70,8 @@ def lp(
         h,
         np.append(f_lower, y_bounds[0]),
         np.append(f_upper, y_bounds[1]),
-        name=name,
     )
+    return PiqpProblem(program, name=name)
 
 
 def utilisation_lp(d: Design, w_ext: np.ndarray) -> Solution:
@@ -93,16 +93,8 @@ def utilisation_lp(d: Design, w_ext: np.ndarray) -> Solution:
 def min_norm_within(d: Design, w_ext: np.ndarray, utilisation: float) -> Solution:
     """Min-norm forces with ``|g + T f| <= utilisation limits`` (and cones, equilibrium)."""
     G_in, h = d.joint_rows(None, utilisation)
-    return PiqpProblem(
-        np.eye(d.m),
-        np.zeros(d.m),
-        d.G,
-        -w_ext,
-        G_in,
-        h,
-        *d.bounds(),
-        name="torque-aware forces",
-    ).solve()
+    program = QuadraticProgram(np.eye(d.m), np.zeros(d.m), d.G, -w_ext, G_in, h, *d.bounds())
+    return PiqpProblem(program, name="torque-aware forces").solve()
 
 
 def max_margin(d: Design, w_ext: np.ndarray) -> Solution:
