@@ -57,12 +57,21 @@ def _default_file_mode() -> int:
 _FILE_MODE = _default_file_mode()
 
 
-def as_array(name: str, value: npt.ArrayLike, shape: tuple[int | None, ...]) -> np.ndarray:
-    """Return ``value`` as a finite float array of the given shape (None: any size).
+def as_array(
+    name: str,
+    value: npt.ArrayLike,
+    shape: tuple[int | None, ...],
+    bound: float | None = None,
+    allowed: str = "",
+) -> np.ndarray:
+    """Return ``value`` as a finite float array of the given shape (None: any size),
+    every entry at most ``bound`` in magnitude if one is given (``allowed`` says so in
+    the error).
 
     Raises:
         ShapeError: the shape differs.
         NonFiniteError: an entry is NaN or infinite.
+        InvalidValueError: an entry beyond ``bound``.
     """
     array = as_float_array(name, value)
     if array.shape != shape and (
@@ -71,8 +80,12 @@ def as_array(name: str, value: npt.ArrayLike, shape: tuple[int | None, ...]) -> 
     ):
         expected = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
         raise ShapeError(name, array.shape, expected)
-    if not np.isfinite(array).all():
-        raise NonFiniteError(name, array)
+    # One pass: |x| <= bound fails for NaN and inf too; the reason is found only then.
+    within = np.isfinite(array) if bound is None else np.abs(array) <= bound
+    if not within.all():
+        if not np.isfinite(array).all():
+            raise NonFiniteError(name, array)
+        raise InvalidValueError(name, array, allowed or f"entries of at most {bound:g}")
     return array
 
 

@@ -141,22 +141,22 @@ def test_solver_solutions_are_read_only():
             array[...] = 1.0
 
 
-def test_a_result_built_on_the_trusted_path_is_the_checked_one_and_frozen():
-    """solve() builds its ContactForces and PIQP's Solution without re-running their
-    checks: the same fields as the checked constructor gives, and just as frozen."""
+def test_results_are_frozen_and_own_their_arrays():
+    """A solve's ContactForces and the solver's Solution are frozen, their arrays read-only
+    and not shared with the caller's wrench."""
     solver = ContactForceSolver(box_grasp(mu=0.5))
-    fast = solver._solve(np.array([0.0, 0.0, -4.9, 0.0, 0.0, 0.0]))
-    fields = {f.name: getattr(fast, f.name) for f in dataclasses.fields(ContactForces)}
-    checked = ContactForces(**fields)
+    w = np.array([0.0, 0.0, -4.9, 0.0, 0.0, 0.0])
+    result = solver.solve(w)
+    assert w.flags.writeable and not np.shares_memory(result.w_ext, w)
+    fields = {f.name: getattr(result, f.name) for f in dataclasses.fields(ContactForces)}
+    again = ContactForces(**fields)
     for name, value in fields.items():
-        np.testing.assert_array_equal(getattr(checked, name), value)
-    for name in ("forces", "w_ext", "residual_wrench"):  # read-only solver arrays: kept
-        assert getattr(checked, name) is getattr(fast, name)
-    solution = solver._problem.solve()
-    for result in (fast, solution):
+        np.testing.assert_array_equal(getattr(again, name), value)
+    solution = statics.solvers.highs_lp(np.ones(2), bounds=(0.0, 1.0))
+    for frozen in (result, solution):
         with pytest.raises(dataclasses.FrozenInstanceError):
-            result.status = None
-    for array in (solution.z, *solver._problem.duals()):
+            frozen.status = None
+    for array in (result.forces, result.w_ext, result.residual_wrench, solution.z):
         with pytest.raises(ValueError):
             array[0] = 1.0
 

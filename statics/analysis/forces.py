@@ -76,7 +76,6 @@ from statics.validation import (
     check_instance,
     check_rotations,
     freeze,
-    read_only,
 )
 
 #: Absolute tolerance on the equilibrium and cone residuals of a solution.
@@ -145,7 +144,8 @@ def failure_status(status: SolverStatus) -> ForceStatus:
 class ContactForces:
     """Contact forces for one external wrench.
 
-    The arrays are read-only copies: changing the caller's arrays later changes nothing.
+    The arrays are read-only, and the result's own: the solver copies the caller's wrench,
+    so changing the caller's arrays later changes nothing.
 
     Attributes:
         status: ``OPTIMAL``, or why not (``MAX_ITER`` and ``NUMERICAL_ERROR``: the
@@ -176,8 +176,7 @@ class ContactForces:
     grasp: Grasp
 
     def __post_init__(self) -> None:
-        for name in ("forces", "w_ext", "residual_wrench"):
-            object.__setattr__(self, name, read_only(getattr(self, name)))
+        freeze(self.forces, self.w_ext, self.residual_wrench)
 
     def __bool__(self) -> bool:
         return self.status is ForceStatus.OPTIMAL
@@ -368,13 +367,10 @@ def _wrenches(name: str, value: npt.ArrayLike, shape: tuple[int | None, ...]) ->
     most :data:`~statics.limits.MAX_LOAD` in magnitude: the one rule of every wrench input.
 
     Raises:
-        ShapeError, NonFiniteError: as :func:`~statics.validation.as_array` raises them.
-        InvalidValueError: an entry over the bound.
+        ShapeError, NonFiniteError, InvalidValueError: as
+            :func:`~statics.validation.as_array` raises them.
     """
-    w = as_array(name, value, shape)
-    if w.size and np.abs(w).max() > MAX_LOAD:
-        raise InvalidValueError(name, w, f"loads of at most {MAX_LOAD:g} [N, N m]")
-    return w
+    return as_array(name, value, shape, MAX_LOAD, f"loads of at most {MAX_LOAD:g} [N, N m]")
 
 
 class ContactForceSolver:
@@ -592,7 +588,7 @@ class ContactForceSolver:
         return ContactForces(
             status=status,
             forces=f,
-            w_ext=w,
+            w_ext=w.copy(),
             residual_wrench=GH_f[:6] + w,
             margin=margin,
             objective=self.objective,

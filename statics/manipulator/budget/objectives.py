@@ -216,7 +216,7 @@ def forces(
     chosen = ContactForces(
         status=ForceStatus.OPTIMAL if solution else failure_status(solution.status),
         forces=f,
-        w_ext=w_ext,
+        w_ext=w_ext.copy(),
         residual_wrench=d.G @ f + w_ext,
         margin=margin,
         objective=options.objective,
