@@ -4,6 +4,8 @@ passive subspace is known by hand, the built-in robots, and invariance to units 
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import statics
 from statics.manipulator.budget import steps
@@ -129,3 +131,150 @@ def test_the_built_in_robots_passive_dimensions(assemblies, name, dim):
     M[:, 3::4] *= L
     s = np.linalg.svd(M, compute_uv=False)
     assert M.shape[1] - int(np.sum(s > 1e-9 * s[0])) == dim
+
+
+HYPERSTATIC = {"panda": 1, "so101": 1, "z1": 1, "g1_dex3": 3}
+
+
+@pytest.mark.parametrize("name", ["allegro", "ur5_allegro", *HYPERSTATIC])
+def test_the_budget_keeps_its_forces_off_the_passive_subspace(assemblies, name):
+    asm = assemblies[name]
+    excluded = statics.torque_budget(asm, asm.q_grasp)
+    allowed = statics.torque_budget(asm, asm.q_grasp, passive_internal_forces="allow")
+    passive = excluded.passive_internal
+    assert passive.dim == HYPERSTATIC.get(name, 0) == allowed.passive_internal.dim
+    assert excluded.hyperstatic is (passive.dim > 0)
+    f = excluded.forces.forces
+    np.testing.assert_allclose(passive.constraint @ f, 0.0, atol=1e-9)
+    assert excluded.forces.residual < 1e-7 and max(excluded.preload) < 1e-8
+    # A constraint more: never more capacity than with the passive forces allowed.
+    assert excluded.capacity.value <= allowed.capacity.value + 1e-9
+    if not passive.dim:  # not hyperstatic: the very same numbers
+        np.testing.assert_array_equal(allowed.forces.forces, f)
+        assert allowed.capacity == excluded.capacity
+
+
+def test_the_changed_numbers_of_the_hyperstatic_built_ins(assemblies):
+    """Where a built-in is hyperstatic, its soft pads' (or fingertips') torsion pairs are
+    passive: the min-norm forces of so101 and z1 leaned on a torsion pair of about 1e-3 N m
+    and no longer do; g1_dex3's capacity no longer counts its torsion pairs; the verdicts
+    stay OK."""
+    changes = {}
+    for name in HYPERSTATIC:
+        asm = assemblies[name]
+        excluded = statics.torque_budget(asm, asm.q_grasp)
+        allowed = statics.torque_budget(asm, asm.q_grasp, passive_internal_forces="allow")
+        assert excluded.status is allowed.status is statics.BudgetStatus.OK
+        changes[name] = (
+            float(np.max(np.abs(excluded.forces.forces - allowed.forces.forces))),
+            excluded.capacity.value,
+            allowed.capacity.value,
+            allowed.preload[1],
+        )
+    assert changes["panda"][0] < 1e-9 and changes["panda"][1] == pytest.approx(changes["panda"][2])
+    for name in ("so101", "z1"):
+        assert 1e-4 < changes[name][0] < 1e-2 and 1e-4 < changes[name][3] < 1e-2
+        assert changes[name][1] == pytest.approx(changes[name][2], rel=1e-6)
+    assert changes["g1_dex3"][1] == pytest.approx(2.00618, abs=1e-4)
+    assert changes["g1_dex3"][2] == pytest.approx(2.01220, abs=1e-4)
+
+
+def test_the_report_and_the_document_say_when_a_grasp_is_hyperstatic(assemblies):
+    from statics.cli.report import format_budget
+
+    asm = assemblies["panda"]
+    b = statics.torque_budget(asm, asm.q_grasp)
+    text = format_budget(b)
+    assert (
+        "1 of the internal forces, e.g. the torsion pair between left and right, is produced "
+        "by no joint (a hyperstatic grasp): the budget does not count them." in text
+    )
+    document = b.to_dict()["passive_internal"]
+    assert document["dimension"] == 1 and document["excluded"] is True
+    np.testing.assert_allclose(np.array(document["basis"]).T, b.passive_internal.basis)
+    allowed = statics.torque_budget(asm, asm.q_grasp, passive_internal_forces="allow")
+    assert "Passive internal forces allowed: the forces rely on a preload" in format_budget(allowed)
+    assert "hyperstatic" not in format_budget(
+        statics.torque_budget(assemblies["allegro"], assemblies["allegro"].q_grasp)
+    )
+
+
+def test_the_sweep_reports_the_passive_dimension_and_equals_the_budget(assemblies, rng):
+    asm = assemblies["panda"]
+    Q = np.tile(asm.q_grasp, (6, 1))
+    Q[:, :7] += 0.2 * rng.normal(size=(6, 7))
+    Q = np.clip(Q, asm.model.lowerPositionLimit, asm.model.upperPositionLimit)
+    result = statics.sweep(asm, Q, chunk_size=4)
+    np.testing.assert_array_equal(result.hyperstatic, 1)
+    for i, q in enumerate(Q):
+        b = statics.torque_budget(asm, q, result.held(i), result.options)
+        np.testing.assert_allclose(result.utilisation[i], b.utilisation, atol=1e-9)
+        assert result.capacity[i] == pytest.approx(b.capacity.value, abs=1e-9)
+        assert statics.manipulator.sweep.BUDGET_STATUSES[result.status[i]] is b.status
+
+
+def test_the_picture_joins_the_passive_pair_with_a_dashed_line(assemblies):
+    from statics.pictures.scenes import budget_scene
+
+    asm = assemblies["panda"]
+    b = statics.torque_budget(asm, asm.q_grasp)
+    tree = budget_scene(asm, b).window.tree["meshcat"]
+    assert len(tree["lines"]["passive"]["left-right"]) == 9  # dashes between the two pads
+    allegro = assemblies["allegro"]
+    scene = budget_scene(allegro, statics.torque_budget(allegro, allegro.q_grasp))
+    assert "passive" not in scene.window.tree["meshcat"]["lines"]
+
+
+def scaled_robot(scale: float, parallel: bool) -> pin.Model:
+    """Two soft pads facing each other, 0.1 scale m apart: on one link (a fork) or on two
+    prismatic fingers (a parallel gripper), every length times ``scale``."""
+    model = pin.Model()
+    joints = []
+    for name in ("left", "right") if parallel else ("fork",):
+        j = model.addJoint(
+            0, pin.JointModelPY() if parallel else pin.JointModelRZ(), pin.SE3.Identity(), name
+        )
+        model.appendBodyToJoint(j, pin.Inertia.FromSphere(1.0, 0.05 * scale), pin.SE3.Identity())
+        joints.append(j)
+    for k, (name, side) in enumerate((("left", -1.0), ("right", 1.0))):
+        R = pin.utils.rotate("x", side * np.pi / 2)
+        placement = pin.SE3(R, scale * np.array([0.01, 0.05 * side, 0.3]))
+        model.addFrame(
+            pin.Frame(name, joints[k % len(joints)], 0, placement, pin.FrameType.OP_FRAME)
+        )
+    return model
+
+
+@settings(max_examples=20)
+@given(
+    scale=st.sampled_from([1e-3, 1.0, 1e3]),
+    parallel=st.booleans(),
+    offset=st.lists(st.floats(-0.2, 0.2), min_size=3, max_size=3),
+    angle=st.floats(-np.pi, np.pi),
+)
+def test_the_passive_subspace_does_not_depend_on_units_or_the_object_frame(
+    scale, parallel, offset, angle
+):
+    """The same grasp in mm or km, with the object frame moved and turned: the same
+    number of passive forces, and the same subspace (its projector, torsions in N m per m)."""
+    model = scaled_robot(scale, parallel)
+    data = model.createData()
+    q = pin.neutral(model)
+    pin.framesForwardKinematics(model, data, q)
+    ids = [model.getFrameId(n) for n in ("left", "right")]
+    soft = statics.ContactModel.SOFT_FINGER
+    T = statics.torque_map(model, data, q, ids, [pin.SE3.Identity()] * 2, [soft.basis] * 2)
+    projectors = []
+    for wMo in (
+        pin.SE3(np.eye(3), scale * np.array([0.01, 0.0, 0.3])),
+        pin.SE3(pin.utils.rotate("z", angle), scale * (np.array([0.01, 0.0, 0.3]) + offset)),
+    ):
+        grasp = statics.Grasp(
+            [statics.Contact(wMo.actInv(data.oMf[f]), soft, 0.5, 0.005 * scale) for f in ids]
+        )
+        passive = passive_internal(grasp, T, rotational_coordinates(model))
+        assert passive.dim == (1 if parallel else 2)
+        D = np.tile([1.0, 1.0, 1.0, scale], 2)  # torsion per unit of length
+        basis = passive.basis / D[:, None]
+        projectors.append(basis @ np.linalg.pinv(basis))
+    np.testing.assert_allclose(projectors[0], projectors[1], atol=1e-9)

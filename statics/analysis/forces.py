@@ -76,6 +76,7 @@ from statics.validation import (
     check_instance,
     check_rotations,
     freeze,
+    read_only,
 )
 
 #: Absolute tolerance on the equilibrium and cone residuals of a solution.
@@ -389,6 +390,9 @@ class ContactForceSolver:
         max_iter: the QP solver's iteration limit (None: :data:`MAX_ITER` of the solver).
         solver: ``"piqp"`` (default) or ``"daqp"`` (the ``fast`` extra; dense, for small
             problems): see :class:`statics.solvers.QpSolver`.
+        internal_constraint: rows ``C`` (d, m) of ``C f = 0``, internal forces the forces
+            must not use (the passive internal forces of a hyperstatic grasp,
+            :mod:`statics.manipulator.passive`); None or (0, m): none.
 
     Attributes:
         sparse: whether PIQP's sparse interface solves it (more than
@@ -410,6 +414,7 @@ class ContactForceSolver:
         eps: float = DEFAULT_EPS,
         max_iter: int | None = None,
         solver: QpSolver | str = QpSolver.PIQP,
+        internal_constraint: npt.ArrayLike | None = None,
     ) -> None:
         if not isinstance(grasp, Grasp):
             raise InvalidValueError("grasp", grasp, "a statics.Grasp")
@@ -434,13 +439,16 @@ class ContactForceSolver:
         self._eps = eps
         self._max_iter = MAX_ITER[self.solver] if max_iter is None else max_iter
         m = grasp.dim
+        C = np.zeros((0, m)) if internal_constraint is None else internal_constraint
+        self.internal_constraint = read_only(as_array("internal_constraint", C, (None, m)))
+        self._internal = np.zeros(len(self.internal_constraint))  # its right-hand side
         normal = [s.start + c.model.normal_index for s, c in zip(grasp.slices, grasp.contacts)]
         x_lower, x_upper = np.full(m, -np.inf), np.full(m, np.inf)
         x_lower[normal], x_upper[normal] = self.normal_bounds[:, 0], self.normal_bounds[:, 1]
 
         if self.objective is Objective.MIN_NORM:
             P, c = np.eye(m) if weights is None else np.diag(_weights(weights, m)), np.zeros(m)
-            A, G_in = rows[:, None] * self._G, self._H
+            A, G_in = np.vstack([rows[:, None] * self._G, self.internal_constraint]), self._H
         else:
             if weights is not None:
                 raise InvalidValueError("weights", weights, "None for 'max_margin'")
@@ -449,12 +457,13 @@ class ContactForceSolver:
                     "max_normal_force", max_normal_force, "a finite bound [N] for 'max_margin'"
                 )
             P, c = np.zeros((m + 1, m + 1)), np.r_[np.zeros(m), -1.0]
-            A = np.hstack([rows[:, None] * self._G, np.zeros((6, 1))])
+            equalities = np.vstack([rows[:, None] * self._G, self.internal_constraint])
+            A = np.hstack([equalities, np.zeros((len(equalities), 1))])
             G_in = np.hstack([self._H, np.ones((self._H.shape[0], 1))])
             x_lower, x_upper = np.r_[x_lower, -np.inf], np.r_[x_upper, np.inf]
         self.sparse = self.solver is QpSolver.PIQP and m > SPARSE_ABOVE_DIM
         h = np.zeros(G_in.shape[0])
-        self._program = QuadraticProgram(P, c, A, np.zeros(6), G_in, h, x_lower, x_upper)
+        self._program = QuadraticProgram(P, c, A, np.zeros(len(A)), G_in, h, x_lower, x_upper)
         self._problem = self._qp(self._program, "contact forces")
         self._x_bounds = (x_lower[:m], x_upper[:m])
         self._least_violation: PiqpProblem | DaqpProblem | None = None
@@ -508,7 +517,12 @@ class ContactForceSolver:
             row += cone.faces.shape[0]
         capacity = ACTIVE_SET_CAPACITY if numerical_rank(self._G) == 6 else 0
         tolerances = SOLUTION_TOLERANCE, UNLOADED_FORCE
-        return ActiveSetCache(self._program.P, self._G, C, d, blocks, *tolerances, capacity)
+        A = np.vstack([self._G, self.internal_constraint])
+        return ActiveSetCache(self._program.P, A, C, d, blocks, *tolerances, capacity)
+
+    def _family_b(self, W: np.ndarray) -> np.ndarray:
+        """The active-set family's right-hand sides of wrenches ``W`` (N, 6): ``[-w; 0]``."""
+        return np.hstack([-W, np.zeros((len(W), len(self._internal)))])
 
     def solve(
         self, w_ext: npt.ArrayLike, raise_on_failure: bool = False, polish: bool = False
@@ -537,7 +551,7 @@ class ContactForceSolver:
         cache = self._active_sets()
         if cache is None or result.status is not ForceStatus.OPTIMAL:
             return result
-        f = cache.polish(result.forces, self._problem.duals()[1], -w)
+        f = cache.polish(result.forces, self._problem.duals()[1], self._family_b(w[None])[0])
         if f is None:
             return result
         GH_f = self._GH.dot(f)
@@ -552,7 +566,8 @@ class ContactForceSolver:
     def _forces(self, w: np.ndarray) -> tuple[ForceStatus, np.ndarray, np.ndarray, float, int]:
         """What :meth:`_solve` finds for a checked wrench, before its result is built: the
         status, the forces ``f`` (read-only), their ``[G; H] f``, the margin, iterations."""
-        solver_status, x, iterations = self._problem.resolve(b=self._b_of_w * w)
+        b = np.concatenate((self._b_of_w * w, self._internal))
+        solver_status, x, iterations = self._problem.resolve(b=b)
         status = _FORCE_STATUS[solver_status]
         f = x[: self._dim] if self._max_margin else x  # max_margin: x = (f, t)
         GH_f = self._GH.dot(f)
@@ -634,7 +649,7 @@ class ContactForceSolver:
             for i in range(N):
                 solve_one(i)
         else:
-            certified, X = cache.solve(-W, solve_one, polish)
+            certified, X = cache.solve(self._family_b(W), solve_one, polish)
             forces[certified] = X[certified]
             margin[certified] = -(forces[certified] @ self._H.T).max(axis=1)
         return ContactForcesBatch(
@@ -653,12 +668,15 @@ class ContactForceSolver:
         )
 
     def _least_violation_forces(self, w_ext: np.ndarray) -> Primal:
-        """``min ||G f + w_ext||^2`` over forces in the cones and bounds (always feasible)."""
+        """``min ||G f + w_ext||^2`` over forces in the cones and bounds (always feasible),
+        with the internal constraint."""
         if self._least_violation is None:
             m, (lower, upper) = self.grasp.dim, self._x_bounds
             P = self._G.T @ self._G + _LEAST_VIOLATION_REG * np.eye(m)
             H, h = self._H, np.zeros(self._H.shape[0])
-            program = QuadraticProgram(P, np.zeros(m), G=H, h=h, x_lower=lower, x_upper=upper)
+            C = self.internal_constraint
+            A, b = (C, self._internal) if len(C) else (None, None)
+            program = QuadraticProgram(P, np.zeros(m), A, b, H, h, lower, upper)
             self._least_violation = self._qp(program, "least-violation forces")
         return self._least_violation.resolve(c=self._G.T @ w_ext)
 

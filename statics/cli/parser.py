@@ -18,7 +18,7 @@ import numpy as np
 from robots.assembly import joint_velocity_index
 from statics import distributed
 from statics.exceptions import InvalidValueError
-from statics.manipulator.budget import BudgetObjective, BudgetOptions
+from statics.manipulator.budget import BudgetObjective, BudgetOptions, PassiveForces
 from statics.manipulator.sweep import SWEEP_CHUNK_SIZE
 from statics.model.cones import ConeApproximation
 from statics.model.contacts import ContactModel
@@ -43,6 +43,7 @@ OPTION_FLAGS = {
     "effort_limits": "--effort-limit",
     "capacity_direction": "--capacity-direction",
     "allow_outside_limits": "--allow-outside-limits",
+    "passive_internal_forces": "--passive-internal-forces",
 }
 
 
@@ -145,6 +146,13 @@ def _force_options(group: argparse._ArgumentGroup) -> None:
         action="store_true",
         help="accept configurations outside the joint position limits",
     )
+    group.add_argument(
+        "--passive-internal-forces",
+        default=d.passive_internal_forces.value,
+        choices=[p.value for p in PassiveForces],
+        help="exclude (default): no force that no joint produces (the squeeze of a rigid "
+        "fork); allow: the gripper has a real preload that supplies it",
+    )
 
 
 def budget_options(args: argparse.Namespace, robot: Robot) -> BudgetOptions:
@@ -168,6 +176,7 @@ def budget_options(args: argparse.Namespace, robot: Robot) -> BudgetOptions:
         effort_limits=effort_limits(args.effort_limit, robot),
         capacity_direction=args.capacity_direction,
         allow_outside_limits=args.allow_outside_limits,
+        passive_internal_forces=args.passive_internal_forces,
     )
 
 

@@ -170,6 +170,15 @@ def _verdict_lines(b: TorqueBudget) -> list[str]:
             f"The contact-force solver stopped with {b.forces.status.name}: "
             "the numbers above are not an answer"
         )
+    names = [c.name for c in b.contacts]
+    if b.hyperstatic and b.options.passive_internal_forces.value == "exclude":
+        lines.append(b.passive_internal.sentence(names))
+    elif b.hyperstatic:
+        force, torsion = b.preload
+        lines.append(
+            f"Passive internal forces allowed: the forces rely on a preload of {force:.3f} N "
+            f"and {torsion:.4f} N m that no joint sets ({b.passive_internal.example(names)})."
+        )
     cap = b.capacity
     assumes = (
         f"forces chosen for the load in the cones of mu/S, S = {b.options.safety_factor:g},\n"

@@ -86,17 +86,33 @@ class PassiveInternal:
 
     def part(self, f: np.ndarray) -> np.ndarray:
         """The passive part of forces ``f`` (m,): ``f`` minus it is orthogonal to the
-        subspace, with the same equilibrium and joint torques."""
-        if not self.dim:
-            return np.zeros_like(f)
-        return self.basis @ np.linalg.lstsq(self.basis, f, rcond=None)[0]
+        subspace (``constraint @ (f - part) = 0``), with the same equilibrium and joint
+        torques (``constraint @ basis`` is the identity)."""
+        return self.basis @ (self.constraint @ f)
 
-    def preload(self, f: np.ndarray) -> float:
-        """The largest normal force [N] of the passive part of ``f``: the preload that
-        forces ``f`` rely on and no joint sets."""
+    def preload(self, f: np.ndarray, kind: str = "normal") -> float:
+        """The largest component of ``kind`` (``"normal"`` [N] or ``"torsion"`` [N m]) of
+        the passive part of ``f``: the preload that forces ``f`` rely on and no joint sets."""
         part = self.part(f)
-        normal = [i for i, kind in enumerate(self.kinds) if kind == "normal"]
-        return float(np.max(np.abs(part[normal]), initial=0.0))
+        rows = [i for i, k in enumerate(self.kinds) if k == kind]
+        return float(np.max(np.abs(part[rows]), initial=0.0))
+
+    def pairs(self) -> list[tuple[int, int]]:
+        """The pairs of contacts (i < j) that some passive internal force joins: the block
+        (i, j) of the subspace's orthogonal projector is not zero."""
+        if not self.dim:
+            return []
+        scaled, contact = self.constraint.T, np.array(self.contact)
+        projector = scaled @ scaled.T
+        k = int(contact.max()) + 1
+        blocks = np.array(
+            [
+                [np.abs(projector[np.ix_(contact == i, contact == j)]).max() for j in range(k)]
+                for i in range(k)
+            ]
+        )
+        joined = blocks > INVOLVED_FRACTION * blocks.max()
+        return [(i, j) for i in range(k) for j in range(i + 1, k) if joined[i, j]]
 
     def example(self, names: Sequence[str]) -> str:
         """One passive force in words, e.g. ``"the squeeze between left and right"``."""

@@ -119,6 +119,8 @@ class Sweep:
             (N, k): what binds it. All four None when the sweep ran without capacity.
         capacity_quantity: ``"mass"`` or ``"task_wrench_scale"``.
         friction_utilisation: (N, k), against the TRUE mu and gamma (at most ``1 / S``).
+        hyperstatic: (N,) the number of passive internal forces of each configuration's
+            grasp (``TorqueBudget.passive_internal.dim``; 0: not hyperstatic).
         object_position: (N, 3) [m]; object_rotation: (N, 3, 3), world frame.
     """
 
@@ -140,6 +142,7 @@ class Sweep:
     binding_contacts: np.ndarray | None
     capacity_quantity: str
     friction_utilisation: np.ndarray
+    hyperstatic: np.ndarray
     object_position: np.ndarray
     object_rotation: np.ndarray
 
@@ -222,6 +225,7 @@ class _Chunk:
     binding_joints: np.ndarray
     binding_contacts: np.ndarray
     friction_utilisation: np.ndarray
+    hyperstatic: np.ndarray
     object_position: np.ndarray
     object_rotation: np.ndarray
     placements: list[HeldObject]
@@ -239,6 +243,7 @@ class _Chunk:
             binding_joints=np.zeros((n, nv), dtype=bool),
             binding_contacts=np.zeros((n, k), dtype=bool),
             friction_utilisation=np.zeros((n, k)),
+            hyperstatic=np.zeros(n, dtype=np.uint8),
             object_position=np.zeros((n, 3)),
             object_rotation=np.zeros((n, 3, 3)),
             placements=[],
@@ -290,7 +295,7 @@ class _Engine:
             out.object_position[i] = wMo.translation
             out.object_rotation[i] = wMo.rotation
             if grasp is not None:
-                design = steps.design(grasp, self.options, kin, self.setup.limits)
+                design = steps.design(grasp, self.options, kin, self.setup.limits, model)
                 segments.append(_Segment(i, grasp, design))
         stops = [s.start for s in segments[1:]] + [n]
         for segment, stop in zip(segments, stops):
@@ -339,6 +344,7 @@ class _Engine:
         model = options.model
         f = F.reshape(len(F), -1, model.dim)
         out.friction_utilisation[s] = friction_utilisation(f, model, options.mu, options.gamma)
+        out.hyperstatic[s] = segment.design.passive.dim
         if self.setup.capacity:
             self._capacities(segment, s, T_s, g_s, loads, oRw, out)
 
@@ -349,7 +355,8 @@ class _Engine:
         grasp: min-norm ones in one certified batch, the others one by one."""
         grasp, options = segment.grasp, self.options
         if options.objective is BudgetObjective.MIN_NORM:
-            batch = self.problems.force_solver(grasp, options).solve_many(W, polish=True)
+            solver = self.problems.force_solver(grasp, options, segment.design.C)
+            batch = solver.solve_many(W, polish=True)
             return batch.forces, list(batch.status)
         chosen = [
             forces(grasp, segment.design.at(T_j, g_j), w_j, options, self.problems).chosen
@@ -539,6 +546,7 @@ def _gathered(robot: Robot, setup: _Setup, slices: list[slice], chunks: Any) -> 
             "mass" if setup.options.capacity_direction is None else "task_wrench_scale"
         ),
         friction_utilisation=out.friction_utilisation,
+        hyperstatic=out.hyperstatic,
         object_position=out.object_position,
         object_rotation=out.object_rotation,
     )

@@ -43,7 +43,9 @@ CAMERA_FOV_DEG = 40.0
 #: The scene's groups, in the order of the ``Scene.add_*`` methods that draw an item
 #: ``name`` at ``<group>/<name>``: object, contact frame, friction cone, force arrow,
 #: torque arrow, marker, label.
-GROUPS = ("objects", "frames", "cones", "forces", "torques", "markers", "labels")
+GROUPS = ("objects", "frames", "cones", "forces", "torques", "markers", "lines", "labels")
+#: Dashes of a dashed line, and the fraction of each period that is drawn.
+DASHES, DASH_FILL = 9, 0.55
 
 _CONE_SIDES = 48
 _MESH_LOADERS = {
@@ -413,6 +415,28 @@ class Scene:
         rgb = as_rgb("color", color)
         self._arrow(node, origin, vector, _positive("radius", radius), rgb, heads=2)
         self._points[f"torques/{name}"] = [origin, origin + vector]
+
+    def add_dashed_line(
+        self, name: str, start_w: npt.ArrayLike, end_w: npt.ArrayLike, radius: float, color: Color
+    ) -> None:
+        """Draw a dashed line of :data:`DASHES` cylinders of ``radius`` [m] from ``start_w``
+        to ``end_w`` [m], over every other mesh (e.g. two contacts that a passive internal
+        force joins)."""
+        start, end = as_array("start_w", start_w, (3,)), as_array("end_w", end_w, (3,))
+        node = self._node("lines", name)
+        node.delete()
+        vector = end - start
+        length = float(np.linalg.norm(vector))
+        if length == 0.0:
+            return
+        direction, period = vector / length, length / DASHES
+        surface = material(color, depthTest=False, transparent=True)
+        for k in range(DASHES):
+            centre = start + (k + 0.5) * period * direction
+            node[f"dash{k}"].set_object(mg.Cylinder(DASH_FILL * period, radius), surface)
+            node[f"dash{k}"].set_transform(_y_to(direction, centre))
+            node[f"dash{k}"]["<object>"].set_property("renderOrder", 10)
+        self._points[f"lines/{name}"] = [start, end]
 
     def add_marker(self, name: str, point_w: npt.ArrayLike, radius: float, color: Color) -> None:
         """Draw a small ball of ``radius`` [m] at ``point_w`` [m], over every other mesh."""

@@ -36,6 +36,8 @@ from statics.manipulator.budget import TorqueBudget
 from statics.pictures.colors import NEUTRAL_BELOW, NEUTRAL_COLOR, utilisation_color
 from statics.pictures.scene import Scene
 
+#: The dashed lines between contacts joined by a passive internal force.
+PASSIVE_COLOR = (0.1, 0.45, 0.95)
 EXTERNAL_FORCE_COLOR = (0.9, 0.0, 0.6)  # magenta: off the grey-amber-red scale
 EXTERNAL_TORQUE_COLOR = (0.55, 0.1, 0.9)
 CONE_COLOR = (0.1, 0.45, 1.0)
@@ -298,6 +300,17 @@ class BudgetScene(Scene):
             if n in names
         }
 
+    def _passive_pairs(self, budget: TorqueBudget) -> None:
+        """A dashed line between each pair of contacts that a passive internal force joins
+        (a hyperstatic grasp: :attr:`TorqueBudget.passive_internal`)."""
+        self.clear("lines")
+        points = [c.wMc.translation for c in budget.contacts]
+        for i, j in budget.passive_internal.pairs():
+            name = f"passive/{budget.contacts[i].name}-{budget.contacts[j].name}"
+            self.add_dashed_line(
+                name, points[i], points[j], 0.02 * self._drawing.extent, PASSIVE_COLOR
+            )
+
     def update(self, budget: TorqueBudget, link_contacts: Sequence[DetectedContact] = ()) -> None:
         """Show ``budget`` (same robot and object): moves and recolours the robot, redraws the rest.
 
@@ -307,6 +320,7 @@ class BudgetScene(Scene):
         self.move_robot(budget.q, self._link_colors(budget))
         uses = [c.friction_utilisation for c in budget.contacts]  # against the true mu
         scale = self._drawing.draw(budget.held.wMo, budget.forces, budget.w_ext, uses)
+        self._passive_pairs(budget)
         for c in link_contacts:
             self.add_marker(f"link/{c.link}", c.p_world, 0.05 * self._drawing.extent, WARNING_COLOR)
             outside = c.p_world - 0.2 * self._drawing.extent * c.n_world

@@ -45,6 +45,7 @@ from statics.manipulator.budget.options import (
     DEFAULT_SAFETY_FACTOR,
     BudgetObjective,
     BudgetOptions,
+    PassiveForces,
 )
 from statics.manipulator.budget.result import (
     CAPACITY_CEILING,
@@ -86,11 +87,10 @@ def torque_budget(
     model = robot.model
     kin = steps.kinematics(model, steps.contact_frames(model, held, options), inputs.q)
     clock.lap("kinematics")
-    wMo = held.wMo
-    oRw = wMo.rotation.T
+    wMo, oRw = held.wMo, held.wMo.rotation.T
     grasp = steps.design_grasp(options, wMo, [c.name for c in held.contacts], kin.wMcs)
     loads = steps.loads(options, oRw, model.gravity.linear)
-    design = steps.design(grasp, options, kin, inputs.limits)
+    design = steps.design(grasp, options, kin, inputs.limits, model)
     clock.lap("grasp")
     found = forces(grasp, design, loads.w_ext, options)
     tau_grasp = kin.T @ found.chosen.forces
@@ -115,6 +115,7 @@ def torque_budget(
         held=held,
         options=options,
         same_as_min_norm=found.same_as_min_norm,
+        passive_internal=design.passive,
         capacity=held_capacity,
         timings=clock.total(),
     )
@@ -131,6 +132,7 @@ __all__ = [
     "BudgetStatus",
     "Capacity",
     "CapacityStatus",
+    "PassiveForces",
     "TorqueBudget",
     "inputs_document",
     "read_inputs",

@@ -31,12 +31,12 @@ def capacity_lps(
     d: Design, T: np.ndarray, g: np.ndarray, direction: np.ndarray, w_fixed: np.ndarray
 ) -> LpBatch:
     """The capacity LPs of N configurations of one grasp, over ``x = (f, y)``:
-    ``min -y`` s.t. ``G f + y direction_i = -w_fixed_i``, ``H f <= 0``,
+    ``min -y`` s.t. ``G f + y direction_i = -w_fixed_i``, ``C f = 0``, ``H f <= 0``,
     ``|g_i + T_i f| <= limits``, ``f_n >= f_min`` and ``0 <= y <= CAPACITY_CEILING``,
     every inequality a row of ``C x <= d``. ``T`` (N, nv, m), ``g`` (N, nv),
     ``direction`` and ``w_fixed`` (N, 6)."""
     N, nv, m = T.shape
-    faces, k = d.H.shape[0], len(d.normal)
+    faces, k, p = d.H.shape[0], len(d.normal), len(d.C)
     bounds = faces + 2 * nv
     C = np.zeros((N, bounds + k + 2, m + 1))
     C[:, :faces, :m] = d.H
@@ -49,12 +49,13 @@ def capacity_lps(
     h[:, faces + nv : bounds] = d.limits + g
     h[:, bounds : bounds + k] = -d.f_min
     h[:, -1] = CAPACITY_CEILING
-    A = np.zeros((N, 6, m + 1))
-    A[:, :, :m] = d.G
-    A[:, :, m] = direction
+    A = np.zeros((N, 6 + p, m + 1))
+    A[:, :6, :m] = d.G
+    A[:, :6, m] = direction
+    A[:, 6:, :m] = d.C
     c = np.zeros(m + 1)
     c[m] = -1.0
-    return LpBatch(c, A, -w_fixed, C, h)
+    return LpBatch(c, A, np.hstack([-w_fixed, np.zeros((N, p))]), C, h)
 
 
 def solve_capacity(lps: LpBatch, vertices: VertexCache) -> tuple[list[CapacityStatus], np.ndarray]:

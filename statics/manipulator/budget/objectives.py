@@ -53,7 +53,7 @@ def lp(
     f_max: float = np.inf,
     name: str,
 ) -> PiqpProblem:
-    """LP over ``x = (f, y)``: ``min -+y`` s.t. ``G f + y y_equality = -w_fixed``,
+    """LP over ``x = (f, y)``: ``min -+y`` s.t. ``G f + y y_equality = -w_fixed``, ``C f = 0``,
     ``[H; T; -T] f + y y_rows <= [0; scale lim - g; scale lim + g]``, the normal-force
     bounds and ``y_bounds``."""
     m = d.m
@@ -61,11 +61,12 @@ def lp(
     f_lower, f_upper = d.bounds(f_max)
     c = np.zeros(m + 1)
     c[m] = -1.0 if maximise else 1.0
+    A, b = d.equalities(w_fixed, y_equality)
     program = QuadraticProgram(
         np.zeros((m + 1, m + 1)),
         c,
-        np.hstack([d.G, y_equality[:, None]]),
-        -w_fixed,
+        A,
+        b,
         G_in,
         h,
         np.append(f_lower, y_bounds[0]),
@@ -93,7 +94,8 @@ def utilisation_lp(d: Design, w_ext: np.ndarray) -> Solution:
 def min_norm_within(d: Design, w_ext: np.ndarray, utilisation: float) -> Solution:
     """Min-norm forces with ``|g + T f| <= utilisation limits`` (and cones, equilibrium)."""
     G_in, h = d.joint_rows(None, utilisation)
-    program = QuadraticProgram(np.eye(d.m), np.zeros(d.m), d.G, -w_ext, G_in, h, *d.bounds())
+    A, b = d.equalities(w_ext)
+    program = QuadraticProgram(np.eye(d.m), np.zeros(d.m), A, b, G_in, h, *d.bounds())
     return PiqpProblem(program, name="torque-aware forces").solve()
 
 
@@ -156,8 +158,11 @@ class ForceProblems:
     def __init__(self) -> None:
         self._solver: ContactForceSolver | None = None
 
-    def force_solver(self, grasp: Grasp, options: BudgetOptions) -> ContactForceSolver:
-        """The kept solver if it fits ``grasp`` and the options, else a new one."""
+    def force_solver(
+        self, grasp: Grasp, options: BudgetOptions, C: np.ndarray
+    ) -> ContactForceSolver:
+        """The kept solver if it fits ``grasp``, the options and the internal constraint
+        ``C`` (:class:`~statics.manipulator.budget.steps.Design`), else a new one."""
         f_min = options.min_normal_force
         bounds = None if f_min == 0.0 else (f_min, np.inf)  # None: the solver's own f_n >= 0
         solver = self._solver
@@ -166,10 +171,15 @@ class ForceProblems:
             or solver.approximation is not options.cone
             or solver.edges != options.edges
             or solver.normal_bounds[0, 0] != f_min
+            or not np.array_equal(solver.internal_constraint, C)
             or not same_grasp(solver.grasp, grasp)
         ):
             solver = ContactForceSolver(
-                grasp, cone=options.cone, edges=options.edges, normal_bounds=bounds
+                grasp,
+                cone=options.cone,
+                edges=options.edges,
+                normal_bounds=bounds,
+                internal_constraint=C,
             )
             self._solver = solver
         return solver
@@ -199,7 +209,7 @@ def forces(
     min-norm problem from one configuration to the next; the default is a new one."""
     start = time.perf_counter()
     problems = ForceProblems() if problems is None else problems
-    min_norm = problems.force_solver(grasp, options).solve(w_ext, polish=True)
+    min_norm = problems.force_solver(grasp, options, d.C).solve(w_ext, polish=True)
     if options.objective is BudgetObjective.MIN_NORM or not min_norm:
         return Forces(min_norm, min_norm)
     iterations = min_norm.iterations

@@ -31,6 +31,14 @@ from statics.validation import as_array, as_real, read_only
 DEFAULT_SAFETY_FACTOR = 2.0
 
 
+class PassiveForces(Choice):
+    """Whether the forces may use the passive internal forces of a hyperstatic grasp,
+    those no joint produces (:mod:`statics.manipulator.passive`)."""
+
+    EXCLUDE = "exclude"  # forces orthogonal to them: only what the joints can command
+    ALLOW = "allow"  # a mechanical preload the gripper really has may supply them
+
+
 class BudgetObjective(Choice):
     """Which contact forces the budget uses (the force solver's choices: ``Objective``)."""
 
@@ -81,6 +89,8 @@ class BudgetOptions:
         capacity_direction: a task-wrench direction (6,) (world axes) whose largest
             scale is the capacity, instead of the largest mass (None: the mass).
         allow_outside_limits: accept configurations outside the joint position limits.
+        passive_internal_forces: ``"exclude"`` (default): the forces use no internal
+            force that no joint produces; ``"allow"``: they may (a real preload).
     """
 
     object_mass: float = 0.3
@@ -96,6 +106,7 @@ class BudgetOptions:
     effort_limits: np.ndarray | None = None
     capacity_direction: np.ndarray | None = None
     allow_outside_limits: bool = False
+    passive_internal_forces: PassiveForces = PassiveForces.EXCLUDE
 
     def __post_init__(self) -> None:
         model = ContactModel.parse(self.model)
@@ -126,6 +137,7 @@ class BudgetOptions:
                 else _wrench("capacity_direction", self.capacity_direction)
             ),
             "allow_outside_limits": _flag("allow_outside_limits", self.allow_outside_limits),
+            "passive_internal_forces": PassiveForces.parse(self.passive_internal_forces),
         }
         for name, value in values.items():
             object.__setattr__(self, name, value)
@@ -194,6 +206,7 @@ class BudgetOptions:
                 None if self.capacity_direction is None else self.capacity_direction.tolist()
             ),
             "allow_outside_limits": self.allow_outside_limits,
+            "passive_internal_forces": self.passive_internal_forces.value,
         }
 
     @classmethod
@@ -234,6 +247,7 @@ _DOCUMENT_KEYS = {
     "effort_limits": "effort_limits",
     "capacity_direction": "capacity_direction",
     "allow_outside_limits": "allow_outside_limits",
+    "passive_internal_forces": "passive_internal_forces",
 }
 
 

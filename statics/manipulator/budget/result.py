@@ -14,6 +14,7 @@ import numpy as np
 from statics.analysis.forces import ContactForces
 from statics.manipulator.budget.document import BUDGET_SCHEMA, inputs_document
 from statics.manipulator.budget.options import BudgetOptions
+from statics.manipulator.passive import PassiveInternal
 from statics.model.cones import cone_margin, friction_utilisation
 from statics.types import HeldObject
 from statics.validation import PoseField, ValidPose, frozen_dataclass, read_only
@@ -151,6 +152,9 @@ class TorqueBudget:
     min-norm forces (to ``SAME_FORCES_TOLERANCE``); True for ``min_norm``.
     ``contact_poses`` (k, 4, 4) are the world poses ``wMc`` of the contact frames
     at q, homogeneous; ``contacts`` gives each contact's values (built on first read).
+    ``passive_internal`` holds the grasp's passive internal forces (those no joint
+    produces; a grasp with any is hyperstatic): unless the options allow them, the
+    forces and the capacity are orthogonal to them.
     ``timings`` [s]: ``inputs``, ``placement``, ``kinematics``, ``grasp``, ``forces``,
     ``capacity`` and ``total``.
     """
@@ -170,6 +174,7 @@ class TorqueBudget:
     held: HeldObject
     options: BudgetOptions
     same_as_min_norm: bool
+    passive_internal: PassiveInternal
     capacity: Capacity
     timings: Mapping[str, float]
 
@@ -202,6 +207,19 @@ class TorqueBudget:
             )
             for c, wMc, f_i, u, s in zip(self.held.contacts, self.contact_poses, f, use, slack)
         )
+
+    @property
+    def hyperstatic(self) -> bool:
+        """Whether some internal force of the grasp is produced by no joint."""
+        return self.passive_internal.dim > 0
+
+    @property
+    def preload(self) -> tuple[float, float]:
+        """The largest normal force [N] and torsion [N m] of the forces' passive part: the
+        preload that the answer relies on and no joint sets (0 unless the options allow
+        passive forces)."""
+        f = self.forces.forces
+        return self.passive_internal.preload(f), self.passive_internal.preload(f, "torsion")
 
     @property
     def utilisation(self) -> np.ndarray:
@@ -247,6 +265,13 @@ class TorqueBudget:
             },
             "w_ext": self.w_ext.tolist(),
             "same_as_min_norm": self.same_as_min_norm,
+            "passive_internal": {
+                "dimension": self.passive_internal.dim,
+                "basis": self.passive_internal.basis.T.tolist(),
+                "excluded": self.options.passive_internal_forces.value == "exclude",
+                "preload_n": self.preload[0],
+                "preload_torsion_n_m": self.preload[1],
+            },
             "joints": [dict(zip(keys, joint)) for joint in joints],
             "contacts": [c.to_dict() for c in self.contacts],
             "forces": {

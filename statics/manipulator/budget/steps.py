@@ -22,6 +22,7 @@ For contacts fixed on finger links (frame ``f``, contact frame ``c`` placed at
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -32,8 +33,9 @@ import pinocchio as pin
 
 from statics.analysis.forces import ForceStatus
 from statics.exceptions import InvalidValueError, ShapeError
-from statics.manipulator.budget.options import BudgetOptions
+from statics.manipulator.budget.options import BudgetOptions, PassiveForces
 from statics.manipulator.budget.result import BudgetStatus
+from statics.manipulator.passive import PassiveInternal, passive_internal, rotational_coordinates
 from statics.manipulator.torques import ContactFrames
 from statics.model.contacts import Contact
 from statics.model.grasp import Grasp
@@ -183,7 +185,9 @@ class Design:
 
     ``G`` grasp map, ``H`` design-cone faces (``H f <= 0``), ``T`` torque map,
     ``g`` gravity torques, ``limits`` the effort limits, ``normal`` the indices of the
-    normal forces in ``f``, ``f_min`` the least normal force [N].
+    normal forces in ``f``, ``f_min`` the least normal force [N], ``passive`` the
+    grasp's passive internal forces and ``C`` (d, m) the rows of ``C f = 0`` that keep
+    the forces off them (none when the options allow them).
     """
 
     G: np.ndarray
@@ -193,6 +197,8 @@ class Design:
     limits: np.ndarray
     normal: np.ndarray
     f_min: float
+    passive: PassiveInternal
+    C: np.ndarray
 
     @property
     def m(self) -> int:
@@ -200,8 +206,20 @@ class Design:
         return self.G.shape[1]
 
     def at(self, T: np.ndarray, g: np.ndarray) -> Design:
-        """The same grasp at another configuration (its ``T`` and ``g``)."""
-        return Design(self.G, self.H, T, g, self.limits, self.normal, self.f_min)
+        """The same grasp at another configuration (its ``T`` and ``g``; the passive
+        internal forces of a grasp do not change with the joints that carry every
+        contact, which alone move while the grasp stays: :mod:`statics.manipulator.sweep`)."""
+        return dataclasses.replace(self, T=T, g=g)
+
+    def equalities(
+        self, w_fixed: np.ndarray, y: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``A x = b`` of equilibrium ``G f (+ y y_column) = -w_fixed`` and ``C f = 0``, over
+        ``x = f`` (``y`` None) or ``x = (f, y)`` (``y`` the column (6,) of y)."""
+        A = np.vstack([self.G, self.C])
+        if y is not None:
+            A = np.hstack([A, np.r_[y, np.zeros(len(self.C))][:, None]])
+        return A, np.concatenate((-w_fixed, np.zeros(len(self.C))))
 
     def bounds(self, f_max: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
         """Bounds on ``f`` (m,): ``f_min <= f_n <= f_max`` on the normal forces."""
@@ -230,9 +248,13 @@ class Design:
         return np.concatenate([np.zeros(self.H.shape[0]), slack - self.g, slack + self.g])
 
 
-def design(grasp: Grasp, options: BudgetOptions, kin: Kinematics, limits: np.ndarray) -> Design:
-    """The force problems' data of ``grasp`` at the configuration of ``kin``."""
+def design(
+    grasp: Grasp, options: BudgetOptions, kin: Kinematics, limits: np.ndarray, model: pin.Model
+) -> Design:
+    """The force problems' data of ``grasp`` at the configuration of ``kin`` on ``model``."""
     normal = np.array([s.start + options.model.normal_index for s in grasp.slices])
+    passive = passive_internal(grasp, kin.T, rotational_coordinates(model))
+    excluded = options.passive_internal_forces is PassiveForces.EXCLUDE
     return Design(
         G=grasp.grasp_map(),
         H=grasp.face_matrix(options.edges, options.cone),
@@ -241,6 +263,8 @@ def design(grasp: Grasp, options: BudgetOptions, kin: Kinematics, limits: np.nda
         limits=limits,
         normal=normal,
         f_min=options.min_normal_force,
+        passive=passive,
+        C=passive.constraint if excluded else np.zeros((0, grasp.dim)),
     )
 
 
