@@ -406,9 +406,33 @@ def test_a_failed_torque_aware_lp_is_not_replaced_by_min_norm_forces(monkeypatch
     assert torque_budget(asm, asm.q_grasp).status is BudgetStatus.OK  # min-norm: no LP
 
 
+def fail_the_simplex(monkeypatch):
+    """HiGHS, the fallback of every LP, reports a numerical failure too."""
+    real = statics.solvers.lp.highs_lp
+
+    def highs_lp(*args, **kwargs):
+        solution = real(*args, **kwargs)
+        return dataclasses.replace(solution, status=SolverStatus.NUMERICAL_ERROR)
+
+    monkeypatch.setattr(statics.solvers.lp, "highs_lp", highs_lp)
+
+
+def test_an_lp_that_piqp_cannot_decide_goes_to_the_simplex(monkeypatch, assemblies):
+    """PIQP failing on the capacity LP: HiGHS's vertex answers, the same capacity."""
+    asm = assemblies["allegro"]
+    expected = torque_budget(asm, asm.q_grasp).capacity
+    names = inject_failure(monkeypatch, "capacity")
+    b = torque_budget(asm, asm.q_grasp)
+    assert "capacity" in names
+    assert b.capacity.status is CapacityStatus.BOUNDED
+    assert b.capacity.value == pytest.approx(expected.value, rel=1e-9)
+    assert b.capacity.binding_joints == expected.binding_joints
+
+
 def test_a_failed_capacity_lp_is_not_no_load(monkeypatch, assemblies):
     asm = assemblies["allegro"]
     inject_failure(monkeypatch, "capacity")
+    fail_the_simplex(monkeypatch)
     b = torque_budget(asm, asm.q_grasp)
     assert b.capacity.status is CapacityStatus.SOLVER_FAILED and b.capacity.value == 0.0
     assert "undecided" in b.capacity.binding
@@ -434,6 +458,7 @@ def test_cli_exits_3_when_the_solver_fails(monkeypatch, capsys, tmp_path):
 
 def test_cli_with_a_failed_capacity_still_decides(monkeypatch, capsys):
     inject_failure(monkeypatch, "capacity")
+    fail_the_simplex(monkeypatch)
     assert main(["budget", "--robot", "allegro"]) == 0
     assert "Capacity: undecided: the capacity LP failed" in capsys.readouterr().out
 

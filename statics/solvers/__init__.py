@@ -14,6 +14,7 @@ from statics.solvers.backend import QpSolver, qp_problem
 from statics.solvers.daqp_ import DaqpProblem
 from statics.solvers.family import CertifiedFamily, solve_certified
 from statics.solvers.highs import highs_lp
+from statics.solvers.lp import simplex, solve_lp
 from statics.solvers.piqp_ import PiqpProblem, piqp_matrix, piqp_solver
 from statics.solvers.program import DEFAULT_EPS, QuadraticProgram
 from statics.solvers.result import Primal, Solution, SolverStatus
@@ -42,5 +43,7 @@ __all__ = [
     "piqp_solver",
     "qp_problem",
     "rank_from_singular_values",
+    "simplex",
     "solve_certified",
+    "solve_lp",
 ]

@@ -5,7 +5,7 @@ The largest object mass, or scale ``y`` of a task-wrench direction, with
 every normal force at least ``f_min`` and every joint within its effort limit
 (an LP), and which constraints bind. N configurations of one grasp are solved
 together: each LP's unique optimum is certified by an optimal vertex kept from
-earlier ones (:mod:`statics.solvers.vertex`), the others go to PIQP, whose
+earlier ones (:mod:`statics.solvers.vertex`), the others go to PIQP (HiGHS where it cannot decide: :func:`statics.solvers.solve_lp`), whose
 vertices are kept.
 """
 
@@ -20,7 +20,7 @@ from statics.manipulator.budget.options import BudgetOptions
 from statics.manipulator.budget.result import CAPACITY_CEILING, Capacity, CapacityStatus
 from statics.manipulator.budget.steps import BINDING_TOLERANCE, Design, Loads, to_object
 from statics.model.grasp import Grasp
-from statics.solvers import PiqpProblem, QuadraticProgram, SolverStatus
+from statics.solvers import QuadraticProgram, SolverStatus, solve_lp
 from statics.solvers.vertex import LpBatch, LpOptimum, VertexCache
 
 #: Relative distance below :data:`CAPACITY_CEILING` at which a capacity counts as unbounded.
@@ -72,7 +72,7 @@ def solve_capacity(lps: LpBatch, vertices: VertexCache) -> tuple[list[CapacitySt
         program = QuadraticProgram(
             np.zeros((n, n)), lps.c, lps.A[i], lps.b[i], lps.C[i], lps.d[i], -free, free
         )
-        solution = PiqpProblem(program, name="capacity").solve()
+        solution = solve_lp(program, "capacity")
         if solution.status is SolverStatus.INFEASIBLE:
             statuses[i] = CapacityStatus.NONE
         elif not solution:

@@ -20,6 +20,7 @@ A failed solve is a failure status, never replaced by other forces
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -29,7 +30,7 @@ from statics.analysis.forces import ContactForces, ContactForceSolver, ForceStat
 from statics.manipulator.budget.options import BudgetObjective, BudgetOptions
 from statics.manipulator.budget.steps import Design
 from statics.model.grasp import Grasp
-from statics.solvers import PiqpProblem, QuadraticProgram, Solution, SolverStatus
+from statics.solvers import PiqpProblem, QuadraticProgram, Solution, SolverStatus, solve_lp
 
 #: Utilisation added to the torque-aware LP optimum when choosing the min-norm forces among them.
 TORQUE_AWARE_SLACK = 1e-7
@@ -51,8 +52,7 @@ def lp(
     maximise: bool,
     y_bounds: tuple[float, float],
     f_max: float = np.inf,
-    name: str,
-) -> PiqpProblem:
+) -> QuadraticProgram:
     """LP over ``x = (f, y)``: ``min -+y`` s.t. ``G f + y y_equality = -w_fixed``, ``C f = 0``,
     ``[H; T; -T] f + y y_rows <= [0; scale lim - g; scale lim + g]``, the normal-force
     bounds and ``y_bounds``."""
@@ -62,7 +62,7 @@ def lp(
     c = np.zeros(m + 1)
     c[m] = -1.0 if maximise else 1.0
     A, b = d.equalities(w_fixed, y_equality)
-    program = QuadraticProgram(
+    return QuadraticProgram(
         np.zeros((m + 1, m + 1)),
         c,
         A,
@@ -72,14 +72,13 @@ def lp(
         np.append(f_lower, y_bounds[0]),
         np.append(f_upper, y_bounds[1]),
     )
-    return PiqpProblem(program, name=name)
 
 
 def utilisation_lp(d: Design, w_ext: np.ndarray) -> Solution:
     """``min y`` s.t. equilibrium, design cones, ``|g + T f| <= y limits``: the
     smallest achievable largest utilisation ``u*``."""
     y_rows = np.r_[np.zeros(d.H.shape[0]), -d.limits]
-    return lp(
+    program = lp(
         d,
         w_ext,
         y_equality=np.zeros(6),
@@ -87,8 +86,8 @@ def utilisation_lp(d: Design, w_ext: np.ndarray) -> Solution:
         scale=0.0,
         maximise=False,
         y_bounds=(0.0, np.inf),
-        name="torque-aware utilisation",
-    ).solve()
+    )
+    return solve_lp(program, "torque-aware utilisation")
 
 
 def min_norm_within(d: Design, w_ext: np.ndarray, utilisation: float) -> Solution:
@@ -103,12 +102,12 @@ def max_margin(d: Design, w_ext: np.ndarray) -> Solution:
     """``max t`` with every ``f_i - t e_n`` in its design cone, within the limits.
 
     When no forces meet every limit, the limits are scaled by the torque-aware
-    ``u*`` (the same problem re-solved with ``update``).
+    ``u*`` (the same problem with the scaled limits).
     """
     e_n = np.zeros(d.m)
     e_n[d.normal] = 1.0
     y_rows = np.r_[-d.H @ e_n, np.zeros(d.T.shape[0])]
-    problem = lp(
+    program = lp(
         d,
         w_ext,
         y_equality=np.zeros(6),
@@ -117,16 +116,15 @@ def max_margin(d: Design, w_ext: np.ndarray) -> Solution:
         maximise=True,
         y_bounds=(0.0, np.inf),  # t >= 0: the forces themselves lie in the cones
         f_max=MAX_MARGIN_NORMAL_FORCE,
-        name="max-margin forces",
     )
-    solution = problem.solve()
+    solution = solve_lp(program, "max-margin forces")
     if solution.status is not SolverStatus.INFEASIBLE:
         return solution
     utilisation = utilisation_lp(d, w_ext)
     if not utilisation:
         return utilisation
-    problem.update(h=d.joint_h(float(utilisation.x[-1]) + TORQUE_AWARE_SLACK))
-    return problem.solve()
+    h = d.joint_h(float(utilisation.x[-1]) + TORQUE_AWARE_SLACK)
+    return solve_lp(dataclasses.replace(program, h=h), "max-margin forces")
 
 
 @dataclass(frozen=True)
