@@ -5,8 +5,8 @@ The largest object mass, or scale ``y`` of a task-wrench direction, with
 every normal force at least ``f_min`` and every joint within its effort limit
 (an LP), and which constraints bind. N configurations of one grasp are solved
 together: each LP's unique optimum is certified by an optimal vertex kept from
-earlier ones (:mod:`statics.solvers.vertex`), the others go to PIQP (HiGHS where it cannot decide: :func:`statics.solvers.solve_lp`), whose
-vertices are kept.
+earlier ones (:mod:`statics.solvers.vertex`), the others go to PIQP (HiGHS where PIQP
+cannot decide: :func:`statics.solvers.solve_lp`), whose vertices are kept.
 """
 
 from __future__ import annotations
