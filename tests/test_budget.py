@@ -263,8 +263,9 @@ def test_safety_factor_two_halves_the_friction_use_and_shrinks_the_capacity(asse
         assert uses.max() <= 0.5 + 1e-6
         # Against the true mu, directly from the forces.
         forces = np.array([c.force for c in b.contacts])
+        # (to 1e-9: the model function reads friction loads under 1e-9 N as none)
         np.testing.assert_allclose(
-            uses, statics.friction_utilisation(forces, "soft", 0.5, 0.005), atol=1e-12
+            uses, statics.friction_utilisation(forces, "soft", 0.5, 0.005), atol=1e-9
         )
         assert b.capacity.value < textbook.capacity.value - 1e-3
     # The min-norm forces sit on the mu/2 boundary: the same check at S = 1 fails.

@@ -466,6 +466,14 @@ class ContactForceSolver:
         self._program = QuadraticProgram(P, c, A, np.zeros(len(A)), G_in, h, x_lower, x_upper)
         self._problem = self._qp(self._program, "contact forces")
         self._x_bounds = (x_lower[:m], x_upper[:m])
+        # Each wrench is solved for the forces over a load scale s (``_scale``), so that
+        # every tolerance is relative to the load; the bounds then scale too, unless they
+        # are 0 and inf (the same in any scale).
+        bounded = np.isfinite(x_lower) & (x_lower != 0.0) | np.isfinite(x_upper)
+        self._bounds = (x_lower, x_upper) if bounded.any() else None
+        finite = np.r_[x_lower[np.isfinite(x_lower)], x_upper[np.isfinite(x_upper)]]
+        self._bound_scale = float(np.max(np.abs(finite), initial=0.0))
+        self._last_scale = 1.0  # the scale of the main QP's last solve
         self._least_violation: PiqpProblem | DaqpProblem | None = None
         self._GH = np.vstack([self._G, self._H])  # residual and margin in one product
         self._dim, self._max_margin = m, self.objective is Objective.MAX_MARGIN
@@ -551,7 +559,7 @@ class ContactForceSolver:
         cache = self._active_sets()
         if cache is None or result.status is not ForceStatus.OPTIMAL:
             return result
-        f = cache.polish(result.forces, self._problem.duals()[1], self._family_b(w[None])[0])
+        f = cache.polish(result.forces, self._duals(), self._family_b(w[None])[0])
         if f is None:
             return result
         GH_f = self._GH.dot(f)
@@ -563,24 +571,46 @@ class ContactForceSolver:
         status, f, GH_f, margin, iterations = self._forces(w)
         return self._result(status, f, GH_f, w, margin, iterations, start)
 
+    def _scale(self, w: np.ndarray) -> float:
+        """The load scale s [N] of a wrench: its largest force or torque over the length of
+        the equilibrium rows, or the largest bound on a normal force (1 when both are 0)."""
+        s = max(float(np.abs(self._b_of_w * w).max()), self._bound_scale)
+        return s if s > 0.0 else 1.0
+
+    def _scaled_bounds(self, s: float, n: int | None = None) -> dict[str, np.ndarray]:
+        """The main QP's variable bounds over ``s`` (their first ``n``: the forces'), none
+        to update when they are 0 and inf."""
+        if self._bounds is None:
+            return {}
+        lower, upper = self._bounds
+        return {"x_lower": lower[:n] / s, "x_upper": upper[:n] / s}
+
+    def _duals(self) -> np.ndarray:
+        """The inequality multipliers of the main QP's last solve, in the forces' units."""
+        return self._last_scale * self._problem.duals()[1]
+
     def _forces(self, w: np.ndarray) -> tuple[ForceStatus, np.ndarray, np.ndarray, float, int]:
         """What :meth:`_solve` finds for a checked wrench, before its result is built: the
-        status, the forces ``f`` (read-only), their ``[G; H] f``, the margin, iterations."""
-        b = np.concatenate((self._b_of_w * w, self._internal))
-        solver_status, x, iterations = self._problem.resolve(b=b)
+        status, the forces ``f`` (read-only), their ``[G; H] f``, the margin, iterations.
+
+        The QP is solved for ``f / s`` (:meth:`_scale`): the same optimum, with the
+        solver's tolerances relative to the load."""
+        s = self._last_scale = self._scale(w)
+        b = np.concatenate((self._b_of_w * (w / s), self._internal))
+        solver_status, x_scaled, iterations = self._problem.resolve(b=b, **self._scaled_bounds(s))
+        x = s * x_scaled
+        freeze(x)
         status = _FORCE_STATUS[solver_status]
         f = x[: self._dim] if self._max_margin else x  # max_margin: x = (f, t)
         GH_f = self._GH.dot(f)
         margin = float(x[-1]) if self._max_margin else _margin(GH_f[6:])
-        # Outside the cones by more than the tolerance, relative to max(1 N, the forces).
-        if (
-            margin < -SOLUTION_TOLERANCE
-            and status is ForceStatus.OPTIMAL
-            and margin < -SOLUTION_TOLERANCE * float(np.abs(f).max())
+        # Outside the cones by more than the tolerance, relative to the load and the forces.
+        if status is ForceStatus.OPTIMAL and margin < -SOLUTION_TOLERANCE * max(
+            s, float(np.abs(f).max())
         ):
             status = ForceStatus.INFEASIBLE  # resisted only with forces outside the cones
         if status is ForceStatus.INFEASIBLE:
-            least_status, f, least_iterations = self._least_violation_forces(w)
+            least_status, f, least_iterations = self._least_violation_forces(w, s)
             iterations += least_iterations
             GH_f = self._GH.dot(f)
             margin = _margin(GH_f[6:])
@@ -641,7 +671,7 @@ class ContactForceSolver:
             forces[i] = f
             if status[i] is not ForceStatus.OPTIMAL:
                 return None
-            return f, lambda: self._problem.duals()[1]  # the main QP's last solve
+            return f, self._duals  # the main QP's last solve
 
         cache = self._active_sets()
         if cache is None:
@@ -667,9 +697,9 @@ class ContactForceSolver:
             grasp=self.grasp,
         )
 
-    def _least_violation_forces(self, w_ext: np.ndarray) -> Primal:
+    def _least_violation_forces(self, w_ext: np.ndarray, s: float) -> Primal:
         """``min ||G f + w_ext||^2`` over forces in the cones and bounds (always feasible),
-        with the internal constraint."""
+        with the internal constraint; solved for ``f / s`` as the main QP is."""
         if self._least_violation is None:
             m, (lower, upper) = self.grasp.dim, self._x_bounds
             P = self._G.T @ self._G + _LEAST_VIOLATION_REG * np.eye(m)
@@ -678,7 +708,12 @@ class ContactForceSolver:
             A, b = (C, self._internal) if len(C) else (None, None)
             program = QuadraticProgram(P, np.zeros(m), A, b, H, h, lower, upper)
             self._least_violation = self._qp(program, "least-violation forces")
-        return self._least_violation.resolve(c=self._G.T @ w_ext)
+        status, f_scaled, iterations = self._least_violation.resolve(
+            c=self._G.T @ (w_ext / s), **self._scaled_bounds(s, self._dim)
+        )
+        f = s * f_scaled
+        freeze(f)
+        return status, f, iterations
 
 
 def contact_forces(

@@ -46,9 +46,13 @@ from statics.manipulator.budget import steps
 from statics.manipulator.budget.capacity import capacities, capacity_loads
 from statics.manipulator.budget.objectives import ForceProblems, forces
 from statics.manipulator.budget.options import BudgetObjective, BudgetOptions
-from statics.manipulator.budget.result import BudgetStatus, Capacity, CapacityStatus
+from statics.manipulator.budget.result import (
+    BudgetStatus,
+    Capacity,
+    CapacityStatus,
+    friction_use,
+)
 from statics.manipulator.torques import ContactFrames, velocity_names
-from statics.model.cones import friction_utilisation
 from statics.model.grasp import Grasp
 from statics.solvers.vertex import VertexCache
 from statics.types import HeldObject, Robot
@@ -341,9 +345,8 @@ class _Engine:
         out.utilisation[s] = utilisation
         out.most_loaded[s] = np.argmax(utilisation, axis=1)
         out.margin[s] = 1.0 - np.max(utilisation, axis=1)
-        model = options.model
-        f = F.reshape(len(F), -1, model.dim)
-        out.friction_utilisation[s] = friction_utilisation(f, model, options.mu, options.gamma)
+        f = F.reshape(len(F), -1, options.model.dim)
+        out.friction_utilisation[s] = friction_use(f, options)[0]
         out.hyperstatic[s] = segment.design.passive.dim
         if self.setup.capacity:
             self._capacities(segment, s, T_s, g_s, loads, oRw, out)

@@ -116,8 +116,9 @@ def _ratio(numerator: np.ndarray, coefficient: float) -> np.ndarray:
     return np.where(numerator > 0.0, np.inf, 0.0)
 
 
-def _friction_loads(f: np.ndarray, model: ContactModel, mu: float, gamma: float) -> np.ndarray:
-    """The normal force [N] the friction components need (the module's ``load(f)``)."""
+def friction_loads(f: np.ndarray, model: ContactModel, mu: float, gamma: float) -> np.ndarray:
+    """The normal force [N] the friction components of forces ``f`` (..., d) need (the
+    module's ``load(f)``), for checked ``mu`` and ``gamma``."""
     if model is ContactModel.FRICTIONLESS:
         return np.zeros(f.shape[:-1])
     load = _ratio(np.hypot(f[..., 0], f[..., 1]), mu)
@@ -135,7 +136,7 @@ def cone_margin(
     model = ContactModel.parse(model)
     f = _forces(f, model)
     mu, gamma = check_friction(model, mu, gamma)
-    return f[..., model.normal_index] - _friction_loads(f, model, mu, gamma)
+    return f[..., model.normal_index] - friction_loads(f, model, mu, gamma)
 
 
 def in_cone(
@@ -165,7 +166,7 @@ def friction_utilisation(
     """
     model = ContactModel.parse(model)
     f = _forces(f, model)
-    load = _friction_loads(f, model, *check_friction(model, mu, gamma))
+    load = friction_loads(f, model, *check_friction(model, mu, gamma))
     f_n = f[..., model.normal_index]
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(load > ZERO_FORCE, np.where(f_n > 0.0, load / f_n, np.inf), 0.0)

@@ -91,9 +91,12 @@ class ActiveSetCache:
         P: (n, n) positive definite cost; A: (p, n) equalities.
         C, d: inequalities ``C x <= d`` (r, n), (r,).
         blocks: the cone blocks (see the module).
-        tol: absolute tolerance of every KKT condition.
-        zero_tol: a learned optimum's block is at zero when ``|x_i| <= zero_tol``, and a row
-            whose multiplier is not given is active when its slack is below it.
+        tol: tolerance of every KKT condition, for problems of unit size: a problem's
+            is ``tol * min(1, max(|b|_inf, |d|_inf))`` (:meth:`unit`), so that the
+            certificate of a tiny load is as strict as that of a unit one.
+        zero_tol: a learned optimum's block is at zero when ``|x_i| <= zero_tol`` (times
+            the problem's unit), and a row whose multiplier is not given is active when
+            its slack is below it.
         capacity: most active sets kept.
     """
 
@@ -111,6 +114,7 @@ class ActiveSetCache:
         self._P, self._A, self._C, self._d = P, A, C, d
         self._blocks = tuple(blocks)
         self._tol, self._zero_tol, self.capacity = tol, zero_tol, capacity
+        self._d_scale = float(np.abs(d).max(initial=0.0))
         self._entries: OrderedDict[bytes, _Entry] = OrderedDict()
         self._starts = np.array([b.entries.start for b in self._blocks])
         self._row_block = np.full(C.shape[0], -1)
@@ -125,6 +129,12 @@ class ActiveSetCache:
         """n, the number of unknowns."""
         return self._P.shape[0]
 
+    def unit(self, b: np.ndarray) -> np.ndarray:
+        """The size ``min(1, max(|b|_inf, |d|_inf))`` of problems ``b`` (..., p) that their
+        tolerances are relative to (1 for a zero problem: every value is exact there)."""
+        size = np.minimum(1.0, np.maximum(np.abs(b).max(axis=-1), self._d_scale))
+        return np.where(size > 0.0, size, 1.0)
+
     def learn(self, x: np.ndarray, z: np.ndarray, b: np.ndarray | None = None) -> bytes | None:
         """Record the active set of a solver's optimum ``x`` with multipliers ``z`` of the
         first ``len(z)`` rows of ``C`` (a row is active when its multiplier exceeds its
@@ -135,7 +145,8 @@ class ActiveSetCache:
         the set and the violated rows join it, at most :data:`REPAIRS` times."""
         if self.capacity == 0:
             return None
-        zero_tol = self._zero_tol
+        unit = float(self.unit(x if b is None else b))
+        zero_tol = self._zero_tol * unit
         zero = np.maximum.reduceat(np.abs(x), self._starts) <= zero_tol
         slack = self._d - self._C @ x
         active = slack <= zero_tol
@@ -151,7 +162,7 @@ class ActiveSetCache:
             if not entry.built:
                 self._build(entry)
             values = entry.S @ b + entry.s if entry.usable else np.zeros(0)
-            bad = values < -self._tol
+            bad = values < -self._tol * unit
             r = len(entry.rows)
             if not bad.any() or bad[r : entry.dual].any():  # certified, or a block leaves zero
                 break
@@ -243,7 +254,7 @@ class ActiveSetCache:
     def _try(self, entry: _Entry, b: np.ndarray, X: np.ndarray, where: np.ndarray) -> np.ndarray:
         """Check one built set on ``b`` (count, p): whether each is certified; the
         certified optima go into ``X[where]``."""
-        tol = self._tol
+        tol = self._tol * self.unit(b)  # (count,)
         alive = np.flatnonzero(np.abs(b).max(axis=1) * entry.rho_b + entry.rho_0 <= tol)
         # In blocks of rows, the multipliers first (most failures fail there), each block
         # on the problems the ones before left.
@@ -253,7 +264,7 @@ class ActiveSetCache:
             if not alive.size:
                 break
             values = b[alive] @ entry.S[lo:hi].T + entry.s[lo:hi]
-            alive = alive[(values >= -tol).all(axis=1)]
+            alive = alive[(values >= -tol[alive, None]).all(axis=1)]
         X[where[alive]] = b[alive] @ entry.Tx.T + entry.x0
         good = np.zeros(len(b), dtype=bool)
         good[alive] = True

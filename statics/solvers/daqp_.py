@@ -121,16 +121,22 @@ class DaqpProblem:
         c: np.ndarray | None = None,
         b: np.ndarray | None = None,
         h: np.ndarray | None = None,
+        x_lower: np.ndarray | None = None,
+        x_upper: np.ndarray | None = None,
     ) -> None:
-        """New right-hand sides or linear cost; the matrices stay as set up. DAQP's update
-        may find the equalities inconsistent (flag -1): the next solve then says so."""
+        """New right-hand sides, bounds or linear cost; the matrices stay as set up. DAQP's
+        update may find the equalities inconsistent (flag -1): the next solve says so."""
         n, p = self._n, self._p
+        if x_lower is not None:
+            self._lower[:n] = x_lower
+        if x_upper is not None:
+            self._upper[:n] = x_upper
         if b is not None:
             self._upper[n : n + p] = b
             self._lower[n : n + p] = b
         if h is not None:
             self._upper[n + p :] = h
-        if b is None and h is None:
+        if b is None and h is None and x_lower is None and x_upper is None:
             self._update_flag = self._model.update(f=c)
         else:
             self._update_flag = self._model.update(f=c, bupper=self._upper, blower=self._lower)
@@ -159,10 +165,12 @@ class DaqpProblem:
         c: np.ndarray | None = None,
         b: np.ndarray | None = None,
         h: np.ndarray | None = None,
+        x_lower: np.ndarray | None = None,
+        x_upper: np.ndarray | None = None,
     ) -> Primal:
         """:meth:`update`, then solve: the status, ``x`` and the iterations (:meth:`duals`
         reads the duals of this solve until the next)."""
-        self.update(c=c, b=b, h=h)
+        self.update(c=c, b=b, h=h, x_lower=x_lower, x_upper=x_upper)
         flag, x, info = self._solve()
         return _STATUS.get(flag, SolverStatus.NUMERICAL_ERROR), x, int(info["iterations"])
 

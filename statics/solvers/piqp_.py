@@ -122,9 +122,11 @@ class PiqpProblem:
         c: np.ndarray | None = None,
         b: np.ndarray | None = None,
         h: np.ndarray | None = None,
+        x_lower: np.ndarray | None = None,
+        x_upper: np.ndarray | None = None,
     ) -> None:
-        """New right-hand sides or linear cost; the matrices stay as set up."""
-        self._piqp.update(c=c, b=b, h_u=h)
+        """New right-hand sides, bounds or linear cost; the matrices stay as set up."""
+        self._piqp.update(c=c, b=b, h_u=h, x_l=x_lower, x_u=x_upper)
 
     def solve(self) -> Solution:
         """Solve from the current data (PIQP re-uses its factorisation structure)."""
@@ -154,10 +156,12 @@ class PiqpProblem:
         c: np.ndarray | None = None,
         b: np.ndarray | None = None,
         h: np.ndarray | None = None,
+        x_lower: np.ndarray | None = None,
+        x_upper: np.ndarray | None = None,
     ) -> Primal:
         """:meth:`update`, then solve, reading only what a re-solve loop needs (no duals,
         times or messages: :meth:`duals` reads the duals of this solve until the next)."""
-        self._piqp.update(c=c, b=b, h_u=h)
+        self._piqp.update(c=c, b=b, h_u=h, x_l=x_lower, x_u=x_upper)
         raw_status = self._piqp.solve()
         result = self._piqp.result
         x = result.x.copy()

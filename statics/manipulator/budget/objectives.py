@@ -98,8 +98,14 @@ def min_norm_within(d: Design, w_ext: np.ndarray, utilisation: float) -> Solutio
     return PiqpProblem(program, name="torque-aware forces").solve()
 
 
-def max_margin(d: Design, w_ext: np.ndarray) -> Solution:
-    """``max t`` with every ``f_i - t e_n`` in its design cone, within the limits.
+def within(d: Design, f: np.ndarray, utilisation: float) -> bool:
+    """Whether forces ``f`` load every joint at most ``utilisation`` of its limit."""
+    return bool(np.all(np.abs(d.g + d.T @ f) <= utilisation * d.limits))
+
+
+def max_margin(d: Design, w_ext: np.ndarray, f_max: float) -> Solution:
+    """``max t`` with every ``f_i - t e_n`` in its design cone, within the limits, every
+    normal force at most ``f_max``.
 
     When no forces meet every limit, the limits are scaled by the torque-aware
     ``u*`` (the same problem with the scaled limits).
@@ -115,7 +121,7 @@ def max_margin(d: Design, w_ext: np.ndarray) -> Solution:
         scale=1.0,
         maximise=True,
         y_bounds=(0.0, np.inf),  # t >= 0: the forces themselves lie in the cones
-        f_max=MAX_MARGIN_NORMAL_FORCE,
+        f_max=f_max,
     )
     solution = solve_lp(program, "max-margin forces")
     if solution.status is not SolverStatus.INFEASIBLE:
@@ -213,14 +219,17 @@ def forces(
     iterations = min_norm.iterations
     if options.objective is BudgetObjective.TORQUE_AWARE:
         u = utilisation_lp(d, w_ext)
-        solution = min_norm_within(d, w_ext, float(u.x[-1]) + TORQUE_AWARE_SLACK) if u else u
+        bound = float(u.x[-1]) + TORQUE_AWARE_SLACK
+        if u and within(d, min_norm.forces, bound):  # the least norm of all: the answer
+            return Forces(dataclasses.replace(min_norm, objective=options.objective), min_norm)
+        solution = min_norm_within(d, w_ext, bound) if u else u
         iterations += u.iterations + (solution.iterations if u else 0)
-        margin = -float(np.max(d.H @ solution.x[: d.m]))
+        f = solution.x[: d.m]
+        margin = -float(np.max(d.H @ f))
     else:
-        solution = max_margin(d, w_ext)
+        solution = max_margin(d, w_ext, MAX_MARGIN_NORMAL_FORCE)
         iterations += solution.iterations
-        margin = float(solution.x[-1])
-    f = solution.x[: d.m]
+        f, margin = solution.x[: d.m], float(solution.x[-1])
     chosen = ContactForces(
         status=ForceStatus.OPTIMAL if solution else failure_status(solution.status),
         forces=f,

@@ -15,14 +15,26 @@ from statics.analysis.forces import ContactForces
 from statics.manipulator.budget.document import BUDGET_SCHEMA, inputs_document
 from statics.manipulator.budget.options import BudgetOptions
 from statics.manipulator.passive import PassiveInternal
-from statics.model.cones import cone_margin, friction_utilisation
+from statics.model.cones import cone_margin, friction_loads
 from statics.types import HeldObject
 from statics.validation import PoseField, ValidPose, frozen_dataclass, read_only
 
 #: Largest mass [kg] (or wrench scale) the capacity LP searches up to.
 CAPACITY_CEILING = 1e5
-#: A contact whose normal force is at most this [N] carries no load.
-UNLOADED_FORCE = 1e-6
+#: A contact whose normal force is at most this fraction of the grasp's largest carries no
+#: load (a fraction, not newtons: the verdict is the same in any unit and at any load).
+UNLOADED_FRACTION = 1e-6
+
+
+def friction_use(f: np.ndarray, options: BudgetOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Friction use against the TRUE mu and gamma of contact forces ``f`` (..., k, d), and
+    which contacts are unloaded (..., k): their use is 0 (it says nothing there)."""
+    model = options.model
+    f_n = f[..., model.normal_index]
+    largest = np.max(f_n, axis=-1, keepdims=True, initial=0.0)
+    unloaded = f_n <= UNLOADED_FRACTION * largest
+    load = friction_loads(f, model, options.mu, options.gamma)
+    return np.where(unloaded, 0.0, load / np.where(unloaded, 1.0, f_n)), unloaded
 
 
 class BudgetStatus(enum.Enum):
@@ -102,10 +114,12 @@ class BudgetContact:
         wMc: world pose of its contact frame (a fresh ``pin.SE3`` on each read).
         force: its force in the contact basis [N, N m] (read-only).
         friction_utilisation: ``|f_t| / (mu f_n)`` (and torsion) against the
-            TRUE mu and gamma; 1 = slipping, at most ``1 / S``.
+            TRUE mu and gamma; 1 = slipping, at most ``1 / S``; 0 when unloaded.
         cone_margin: normal-force slack in the true exact cone [N]: how much
             the normal force could drop before the contact slips.
         normal_force: ``f_n`` [N].
+        unloaded: whether the contact carries no load (``f_n`` at most
+            :data:`UNLOADED_FRACTION` of the grasp's largest).
     """
 
     name: str
@@ -115,14 +129,10 @@ class BudgetContact:
     friction_utilisation: float
     cone_margin: float
     normal_force: float
+    unloaded: bool
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "force", read_only(self.force))
-
-    @property
-    def unloaded(self) -> bool:
-        """Whether the contact carries no load (``f_n <= UNLOADED_FORCE``)."""
-        return self.normal_force <= UNLOADED_FORCE
 
     def to_dict(self) -> dict[str, Any]:
         """The document's entry of this contact."""
@@ -193,7 +203,7 @@ class TorqueBudget:
         options = self.options
         model = options.model
         f = self.forces.forces.reshape(len(self.held.contacts), model.dim)
-        use = friction_utilisation(f, model, options.mu, options.gamma)
+        use, unloaded = friction_use(f, options)
         slack = cone_margin(f, model, options.mu, options.gamma)
         return tuple(
             BudgetContact(
@@ -204,8 +214,11 @@ class TorqueBudget:
                 friction_utilisation=float(u),
                 cone_margin=float(s),
                 normal_force=float(f_i[model.normal_index]),
+                unloaded=bool(free),
             )
-            for c, wMc, f_i, u, s in zip(self.held.contacts, self.contact_poses, f, use, slack)
+            for c, wMc, f_i, u, s, free in zip(
+                self.held.contacts, self.contact_poses, f, use, slack, unloaded
+            )
         )
 
     @property
