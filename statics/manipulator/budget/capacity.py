@@ -112,7 +112,7 @@ def capacities(
     minimum normal force and every limit (the forces free), at N configurations of one
     grasp (``T`` (N, nv, m), ``g`` (N, nv); ``direction``, ``w_fixed`` (N, 6))."""
     statuses, X = solve_capacity(capacity_lps(d, T, g, direction, w_fixed), vertices)
-    f, y = X[:, : d.m], X[:, d.m].copy()
+    f, y = X[:, : d.m], np.maximum(X[:, d.m], 0.0) + 0.0  # y >= 0; no -0.0
     bounded = np.array([s is CapacityStatus.BOUNDED for s in statuses])
     y[~bounded] = 0.0
     at_ceiling = bounded & (y >= CAPACITY_CEILING * (1.0 - CEILING_TOLERANCE))
