@@ -41,6 +41,7 @@ class Assembly:
         q_open: shape (nq,), the same arm pose with the hand open.
         placement_fingertips: the fingertips :meth:`place_object` uses by
             default (None: all of them).
+        description: a one-line description (the spec's ``description``).
     """
 
     name: str
@@ -53,6 +54,7 @@ class Assembly:
     q_grasp: np.ndarray
     q_open: np.ndarray
     placement_fingertips: tuple[str, ...] | None = None
+    description: str = ""
 
     def __repr__(self) -> str:
         tips = ", ".join(tip.name for tip in self.fingertips)
@@ -154,8 +156,16 @@ def configuration(model: pin.Model, values: Mapping[str, float]) -> np.ndarray:
 
 
 def closing_direction(model: pin.Model, signs: Mapping[str, float]) -> np.ndarray:
-    """A read-only unit (nv,) direction with ``signs[joint]`` on each named joint."""
+    """A read-only unit (nv,) direction along ``signs[joint]`` on each named joint.
+
+    Raises:
+        InvalidValueError: every sign is zero (or a sign is not finite).
+    """
     direction = np.zeros(model.nv)
     for joint, sign in signs.items():
         direction[joint_velocity_index(model, joint)] = sign
+    scale = float(np.max(np.abs(direction), initial=0.0))
+    if not (np.isfinite(scale) and scale > 0.0):
+        raise InvalidValueError("closing signs", dict(signs), "finite, not all zero")
+    direction /= scale  # first to the largest 1, so that the norm cannot overflow
     return read_only(direction / np.linalg.norm(direction))

@@ -18,7 +18,10 @@ GraspIt's auto-grasp, in two phases:
    between the last two values of s until ``|d_k| <= tolerance`` (``d_k`` is
    continuous in s, so this ends).
 
-The fingers move independently (finger-finger collisions are not checked);
+A rigid fingertip (no closing direction: a fixed jaw, a fork's tine, a palm
+pad) stays where it is: its status is ``RIGID`` and its distance the one at
+``q_open``; it counts as reaching the object when that distance is within the
+tolerance. The fingers move independently (finger-finger collisions are not checked);
 the closed configuration is ``q_open + sum_k s_k u_k``, and the contacts are
 :func:`statics.geometry.detect_contacts` at it. Fingers only
 close (``s >= 0``): an inside grasp, fingers opening inside a ring, is not
@@ -60,6 +63,7 @@ class FingerStatus(enum.Enum):
     REACHED = "reached"  # touches the object: |d| <= tolerance
     AT_LIMIT = "at_limit"  # a joint reached its limit before the finger touched
     BLOCKED = "blocked"  # already deeper in the object than the tolerance at q_open
+    RIGID = "rigid"  # cannot close (no closing direction): stayed where it was
 
 
 class ClosingStatus(enum.Enum):
@@ -115,8 +119,14 @@ class HandClosing:
 
     @property
     def reached(self) -> tuple[str, ...]:
-        """Names of the fingers that reached the object."""
-        return tuple(f.name for f in self.fingers if f.status is FingerStatus.REACHED)
+        """Names of the fingers that touch the object: closed onto it, or rigid ones that
+        touched it where they stayed (within the detection's tolerance)."""
+        return tuple(f.name for f in self.fingers if touches(f, self.detection.tolerance))
+
+    @property
+    def stayed(self) -> tuple[str, ...]:
+        """Names of the rigid fingers, which cannot close and stayed where they were."""
+        return tuple(f.name for f in self.fingers if f.status is FingerStatus.RIGID)
 
     @property
     def held(self) -> HeldObject:
@@ -124,8 +134,16 @@ class HandClosing:
         return self.detection.held
 
 
+def touches(finger: FingerClosing, tolerance: float) -> bool:
+    """Whether ``finger`` ended on the object: reached it, or rigid and within ``tolerance``."""
+    if finger.status is FingerStatus.RIGID:
+        return abs(finger.distance) <= tolerance
+    return finger.status is FingerStatus.REACHED
+
+
 class _Finger:
-    """Distance and speed bound of one finger's collision geometry along its closing path."""
+    """Distance and speed bound of one finger's collision geometry along its closing path
+    (a rigid finger's: the geometry of the body its fingertip frame is on)."""
 
     def __init__(self, assembly: Assembly, tip: Fingertip, obj: RigidObject) -> None:
         self.model = assembly.model
@@ -137,13 +155,14 @@ class _Finger:
             for joint in range(1, self.model.njoints)
             if any(np.any(self._on_joint(j) != 0.0) for j in self.model.supports[joint][1:])
         }
+        if not tip.can_close:
+            moving = {self.model.frames[tip.frame_id].parentJoint}
         self.geometries = [
             g for g in assembly.collision_model.geometryObjects if g.parentJoint in moving
         ]
         if not self.geometries:
-            raise InvalidValueError(
-                f"collision geometry moved by finger {tip.name!r}", 0, "at least one"
-            )
+            what = "moved by finger" if tip.can_close else "on the link of rigid finger"
+            raise InvalidValueError(f"collision geometry {what} {tip.name!r}", 0, "at least one")
         self.spheres = []
         for geometry in self.geometries:
             bounded = geometry.geometry.clone()
@@ -212,7 +231,7 @@ def _close_finger(
 ) -> FingerClosing:
     """Advance then bisect along one finger's closing path (module docstring)."""
     model = finger.model
-    s_max = travel_limit(model, q_open, finger.direction)
+    s_max = travel_limit(model, q_open, finger.direction) if np.any(finger.direction) else 0.0
 
     def at(s: float) -> np.ndarray:
         return pin.integrate(model, q_open, s * finger.direction)
@@ -222,6 +241,8 @@ def _close_finger(
 
     s_lo = 0.0
     d_lo, g_lo = finger.distance(q_open)
+    if not np.any(finger.direction != 0.0):
+        return stop(FingerStatus.RIGID, s_lo, d_lo, g_lo)
     if d_lo < -tolerance:
         return stop(FingerStatus.BLOCKED, s_lo, d_lo, g_lo)
     if d_lo <= tolerance:
@@ -257,6 +278,9 @@ def close_hand(
 ) -> HandClosing:
     """Close the fingers from ``q_open`` (default ``assembly.q_open``) until each touches ``obj``.
 
+    Only the fingertips that can close move (:attr:`Fingertip.can_close`); the rigid
+    ones stay where they are, with status ``RIGID`` (:attr:`HandClosing.stayed`).
+
     Args:
         assembly: the robot; each fingertip's ``closing_direction`` is its path.
         obj: the object, placed in the world.
@@ -291,6 +315,13 @@ def close_hand(
     if stride <= 0.0:
         raise InvalidValueError("stride", stride, "a finite length > 0 [m]")
     names = [tip.name for tip in assembly.fingertips] if fingertips is None else list(fingertips)
+    if not assembly.fingertips:
+        raise InvalidValueError(
+            f"fingertips of {assembly.name!r}",
+            (),
+            "at least one fingertip to close: add [[fingertips]] to its spec "
+            "(statics robot describe lists the candidate frames)",
+        )
     if not names or len(set(names)) != len(names):
         raise InvalidValueError("fingertips", names, "one or more fingertips, each at most once")
     tips = [assembly.fingertip(name) for name in names]
@@ -303,7 +334,7 @@ def close_hand(
     )
     q = read_only(pin.integrate(model, q_open, motion))
     detection = detect_contacts(assembly, q, obj, tolerance=tolerance)
-    reached = sum(f.status is FingerStatus.REACHED for f in fingers)
+    reached = sum(touches(f, tolerance) for f in fingers)
     if reached == len(fingers):
         status = ClosingStatus.CLOSED
     elif reached:

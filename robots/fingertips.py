@@ -30,9 +30,11 @@ class Fingertip:
         radius: sphere radius [m]; 0.0 for a flat pad.
         pad_size: PAD only: extent [m] of the contact face along the frame's
             x and y axes; None for a sphere.
-        joints: names of the joints that move this finger (root to tip).
-        closing_direction: unit joint-velocity direction, shape (nv,), that
-            closes this finger (non-zero only on its own joints).
+        joints: names of the joints that move this finger (root to tip); empty
+            for a rigid fingertip (a fixed jaw, a fork's tine, a palm pad).
+        closing_direction: shape (nv,): the unit joint-velocity direction that
+            closes this finger (non-zero only on its own joints), or zeros for a
+            fingertip that cannot close (:attr:`can_close` False).
     """
 
     name: str
@@ -43,3 +45,8 @@ class Fingertip:
     pad_size: tuple[float, float] | None
     joints: tuple[str, ...]
     closing_direction: np.ndarray
+
+    @property
+    def can_close(self) -> bool:
+        """Whether the finger has a closing direction (else it stays where it is)."""
+        return bool(np.any(self.closing_direction != 0.0))

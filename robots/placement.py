@@ -136,7 +136,8 @@ def place_object(
     Raises:
         ShapeError, NonFiniteError: bad ``q``.
         UnknownNameError: a fingertip name is not the assembly's.
-        InvalidValueError: a repeated fingertip, fewer than 2 fingertips, or
+        InvalidValueError: the robot has no fingertips, a repeated fingertip, fewer than
+            2 fingertips, or
             no sensible object (degenerate or open hand: see the module docstring).
     """
     check_robot("assembly", assembly)
@@ -145,6 +146,14 @@ def place_object(
         isinstance(fingertips, str) or not hasattr(fingertips, "__iter__")
     ):
         raise InvalidValueError("fingertips", fingertips, "a sequence of fingertip names or None")
+    if not assembly.fingertips:
+        label = getattr(assembly, "name", "the robot")
+        raise InvalidValueError(
+            f"fingertips of {label!r}",
+            (),
+            "at least 2 fingertips to place the object: add [[fingertips]] to its spec "
+            "(statics robot describe lists the candidate frames), or give the object",
+        )
     names = [tip.name for tip in assembly.fingertips] if fingertips is None else list(fingertips)
     if len(set(names)) != len(names):
         raise InvalidValueError("fingertips", names, "each fingertip at most once")

@@ -1,23 +1,34 @@
 """Robot specs: round trip against the former Python builders, every built-in robot and the
-example spec against Pinocchio's rnea, equilibrium and the default budget, bad specs, and the
-two-handed G1 hold."""
+example specs against Pinocchio's rnea, equilibrium and the default budget, the two-handed G1
+hold, and bad specs (each a typed one-line error naming the file, the key and what is
+allowed; on the command line exit 2, never a traceback).
 
-import copy
+The bad specs are variants of the so101 spec. Those caught before any model is loaded cost
+a TOML parse; the others load so101 from example-robot-data, which is parsed once per
+process (robots.sources), so each variant costs a model copy.
+"""
+
+import os
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from specfiles import SMALL_URDF, spec_of, to_toml, write
 
 import robots
 import statics
-from robots.spec import SPECS_DIR, URDF_FALLBACK, tomllib
-from statics.exceptions import SpecError, UnknownNameError
+from robots.spec import SPECS_DIR, URDF_FALLBACK
+from robots.tables import MAX_SPEC_BYTES
+from statics.cli.main import main
+from statics.exceptions import InvalidValueError, SpecError, StaticsError, UnknownNameError
 from statics.manipulator.budget import BudgetStatus, torque_budget
 from statics.manipulator.torques import torque_map
 from statics.types import HeldObject
 
 EXAMPLE = SPECS_DIR / "examples" / "kinova_allegro.toml"
-ROBOTS = (*robots.available(), "kinova_allegro")
+#: The example specs, each loaded once in this module.
+EXAMPLES = ("kinova_allegro", "ur5_allegro_ceiling", "trifinger", "ur3_fork")
+ROBOTS = (*robots.available(), *EXAMPLES)
 
 #: Captured from the Python builders that the spec files replaced: model dims (nq, nv,
 #: njoints, nframes, collision and visual geometries), effort limits, q_grasp, q_open and
@@ -30,12 +41,12 @@ BUILDER_REFERENCE = {
         "q_open": [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398, 0.04, 0.04],
         "tips": {
             "left": (
-                "panda_leftfinger_pad",
+                "left_pad",
                 [0.30687087958051784, -0.02497999999999994, 0.4866256456608706],
                 [-1.6339744740578865e-07, 0.9999999999999866, 1.5032251214196907e-11],
             ),
             "right": (
-                "panda_rightfinger_pad",
+                "right_pad",
                 [0.3068708714171814, 0.0249799999999994, 0.4866256456616216],
                 [1.6339744740578865e-07, -0.9999999999999866, -1.5032251214196907e-11],
             ),
@@ -222,12 +233,10 @@ BUILDER_REFERENCE = {
 
 @pytest.fixture(scope="module")
 def every(assemblies) -> dict[str, robots.Assembly]:
-    """The built-in assemblies and the example spec, by name."""
-    return assemblies | {"kinova_allegro": robots.load(EXAMPLE)}
-
-
-def spec_of(name: str) -> dict:
-    return tomllib.loads((SPECS_DIR / f"{name}.toml").read_text())
+    """The built-in assemblies and the example specs, by name."""
+    return assemblies | {
+        name: robots.load(SPECS_DIR / "examples" / f"{name}.toml") for name in EXAMPLES
+    }
 
 
 @pytest.mark.parametrize("name", ["panda", "allegro", "ur5_allegro"])
@@ -400,41 +409,15 @@ def lifted(budget) -> tuple[float, float]:
 
 def bad(tmp_path, change, name="bad.toml"):
     """A copy of the so101 spec changed by ``change(spec)``, written as TOML, then loaded."""
-    spec = copy.deepcopy(spec_of("so101"))
+    spec = spec_of("so101")
     change(spec)
-    path = tmp_path / name
-    path.write_text(to_toml(spec))
-    return robots.from_spec(path)
-
-
-def to_toml(value, prefix=""):
-    """Enough of a TOML writer for the specs: tables, arrays of tables, scalars and lists."""
-    scalars, tables = [], []
-    for key, item in value.items():
-        if isinstance(item, dict):
-            tables.append(f"\n[{prefix}{key}]\n" + to_toml(item, f"{prefix}{key}."))
-        elif isinstance(item, list) and item and isinstance(item[0], dict):
-            tables += [
-                f"\n[[{prefix}{key}]]\n" + to_toml(entry, f"{prefix}{key}.") for entry in item
-            ]
-        else:
-            scalars.append(f"{key!r} = {toml_value(item)}".replace("'", '"'))
-    return "\n".join(scalars) + "".join(tables) + "\n"
-
-
-def toml_value(item):
-    if isinstance(item, str):
-        return f'"{item}"'
-    if isinstance(item, bool):
-        return str(item).lower()
-    if isinstance(item, list):
-        return "[" + ", ".join(toml_value(v) for v in item) + "]"
-    return repr(item)
+    return robots.from_spec(write(tmp_path / name, spec))
 
 
 def test_the_toml_writer_round_trips(tmp_path, every):
     assembly = bad(tmp_path, lambda spec: None)
     np.testing.assert_array_equal(assembly.q_grasp, every["so101"].q_grasp)
+    np.testing.assert_array_equal(assembly.effort_limits, every["so101"].effort_limits)
 
 
 def pop(path):
@@ -457,33 +440,187 @@ def put(path, value):
     return change
 
 
-@pytest.mark.parametrize(
-    ("change", "key", "words"),
-    [
-        (pop(["name"]), "name", "missing"),
-        (pop(["parts"]), "parts", "missing"),
-        (pop(["fingertips", 0, "normal"]), "fingertips[0].normal", "missing"),
-        (pop(["configurations", "q_open"]), "configurations.q_open", "missing"),
-        (put(["fingertips", 0, "normal"], [0.0, 0.0, 0.0]), "fingertips[0].normal", "zero"),
-        (put(["limits", 0, "value"], -1.0), "limits[0].value", "-1.0"),
-        (put(["limits", 0, "source"], "guess"), "limits[0].source", "datasheet"),
-        (put(["fingertips", 0, "size"], [0.01]), "fingertips[0].size", "[0.01]"),
-        (put(["fingertips", 0, "kind"], "cylinder"), "fingertips[0].kind", "cylinder"),
-        (put(["fingertips", 1, "name"], "fixed_jaw"), "fingertips[1].name", "twice"),
-        (put(["fingertips", 0, "radius_mm"], 3.0), "fingertips[0].radius_mm", "unknown key"),
-        (put(["parts", 0, "urdf"], "arm.urdf"), "parts[0].robot", "both"),
-        (put(["limits", 0, "joints"], ["gripper", "gripper"]), "limits[0].joints", "twice"),
-        (put(["configurations", "q_grasp", "gripper"], 9.0), "configurations.q_grasp", "limits"),
-    ],
-)
+def append(path, value):
+    def change(spec):
+        table = spec
+        for key in path:
+            table = table[key]
+        table.append(value)
+
+    return change
+
+
+def two_spheres_on_one_origin(spec):
+    """Both fingertips spheres at the origin of one frame: one contact, refused."""
+    for tip in spec["fingertips"]:
+        for key in ("normal", "x_axis", "size", "xyz"):
+            tip.pop(key)
+        tip.update(kind="sphere", radius=0.01, frame="gripper_link")
+
+
+def urdf_part(text, name="arm.urdf"):
+    """A change that replaces the spec's model by a URDF file holding ``text``."""
+
+    def change(spec):
+        spec["parts"] = [{"urdf": name}]
+        spec["_files"] = {name: text}
+
+    return change
+
+
+#: (change, key of the error, words of its message). Each changes one thing.
+BAD_SPECS = [
+    (pop(["name"]), "name", "missing"),
+    (pop(["parts"]), "parts", "missing"),
+    (pop(["fingertips", 0, "normal"]), "fingertips[0].normal", "missing"),
+    (pop(["configurations", "q_open"]), "configurations.q_open", "missing"),
+    (put(["robot"], "so101"), "robot", "unknown key"),
+    (put(["description"], 5), "description", "wrong type"),
+    (put(["fingertips"], []), "fingertips", "[]"),
+    (put(["fingertips", 0, "normal"], [0.0, 0.0, 0.0]), "fingertips[0].normal", "zero"),
+    (put(["fingertips", 0, "normal"], [0.0, "x", 1.0]), "fingertips[0].normal", "'x'"),
+    (put(["limits", 0, "value"], -1.0), "limits[0].value", "-1.0"),
+    (put(["limits", 0, "value"], 1e300), "limits[0].value", "out of range"),
+    (put(["limits", 0, "value"], "big"), "limits[0].value", "wrong type"),
+    (put(["limits", 0, "note"], 5), "limits[0].note", "wrong type"),
+    (put(["limits", 0, "source"], "guess"), "limits[0].source", "datasheet"),
+    (put(["fingertips", 0, "size"], [0.01]), "fingertips[0].size", "[0.01]"),
+    (put(["fingertips", 0, "size"], [0.01, -0.02]), "fingertips[0].size", "full extents"),
+    (put(["fingertips", 0, "radius"], 0.01), "fingertips[0].radius", "given for a pad"),
+    (put(["fingertips", 0, "xyz"], [float("inf"), 0.0, 0.0]), "fingertips[0].xyz", "finite"),
+    (put(["fingertips", 0, "xyz"], [float("nan"), 0.0, 0.0]), "fingertips[0].xyz", "finite"),
+    (put(["fingertips", 0, "xyz"], [2e6, 0.0, 0.0]), "fingertips[0].xyz", "out of range"),
+    (put(["fingertips", 0, "kind"], "cylinder"), "fingertips[0].kind", "cylinder"),
+    (put(["fingertips", 1, "name"], "fixed_jaw"), "fingertips[1].name", "twice"),
+    (put(["fingertips", 0, "radius_mm"], 3.0), "fingertips[0].radius_mm", "unknown key"),
+    (put(["fingertips", 0, "joints"], "gripper"), "fingertips[0].joints", "wrong type"),
+    (put(["fingertips", 0, "closing"], {"gripper": 0.0}), "fingertips[0].closing", "non-zero"),
+    (put(["fingertips", 0, "closing"], {"gripper": "x"}), "fingertips[0].closing.gripper", "type"),
+    (put(["parts", 0, "urdf"], "arm.urdf"), "parts[0].robot", "both"),
+    (put(["parts", 0, "xyz"], [1e300, 0.0, 0.0]), "parts[0].xyz", "out of range"),
+    (put(["parts", 0, "xyz"], [float("nan"), 0.0, 0.0]), "parts[0].xyz", "not finite"),
+    (put(["parts", 0, "xyz"], [0.0, 0.0]), "parts[0].xyz", "[0.0, 0.0]"),
+    (put(["parts", 0, "xyz"], "up"), "parts[0].xyz", "wrong type"),
+    (put(["parts", 0, "rpy"], [0.0, 0.0, 90.0]), "parts[0].rpy", "out of range"),
+    (put(["parts", 0, "parent_frame"], "base"), "parts[0].parent_frame", "first part"),
+    (put(["parts", 0, "prefix"], 3), "parts[0].prefix", "wrong type"),
+    (put(["parts", 0, "name"], ["arm"]), "parts[0].name", "wrong type"),
+    (put(["parts", 0, "package_dirs"], ["no_such_dir"]), "parts[0].package_dirs", "folder"),
+    (put(["locked", "at"], {"root_joint": "x"}), "locked.at.root_joint", "wrong type"),
+    (put(["locked", "way"], 1), "locked.way", "unknown key"),
+    (put(["limits", 0, "joints"], ["gripper", "gripper"]), "limits[0].joints", "twice"),
+    (put(["configurations", "q_grasp", "gripper"], "x"), "configurations.q_grasp.gripper", "type"),
+    (
+        put(["configurations", "q_grasp", "gripper"], float("inf")),
+        "configurations.q_grasp.gripper",
+        "finite",
+    ),
+    # caught once the model is loaded
+    (
+        put(["configurations", "q_grasp", "gripper"], 9.0),
+        "configurations.q_grasp.gripper",
+        "'gripper' = 9 is outside its range [",
+    ),
+    (
+        put(["locked"], {"joints": ["root_joint", "gripper"], "at": {"gripper": 9.0}}),
+        "locked.at.gripper",
+        "'gripper' = 9 is outside its range [",
+    ),
+    (put(["fingertips", 0, "closing"], {"elbow_flex": 1.0}), "fingertips[0].closing", "elbow"),
+    (two_spheres_on_one_origin, "fingertips[1].frame", "already the contact frame"),
+    (append(["parts"], {"robot": "so101"}), "parts[1].prefix", "clash"),
+    (urdf_part("garbage <<<"), "parts[0].urdf", "not well-formed"),
+    (urdf_part(""), "parts[0].urdf", "not well-formed"),
+    (urdf_part('<robot name="x"></robot>'), "parts[0].urdf", "no <link>"),
+    (urdf_part('name = "x"\n[[parts]]\nrobot = "ur5"\n'), "parts[0].urdf", "not well-formed"),
+    (
+        urdf_part(SMALL_URDF.replace('<sphere radius="0.01"/>', '<mesh filename="tip.stl"/>')),
+        "parts[0].urdf",
+        "mesh 'tip.stl' not found",
+    ),
+    (
+        urdf_part(SMALL_URDF.replace('<sphere radius="0.01"/>', '<mesh filename="bad.stl"/>')),
+        "parts[0].urdf",
+        "cannot be read",
+    ),
+]
+
+
+def bad_files(tmp_path, spec):
+    """Write the files a change asks for (``spec["_files"]``) next to the spec."""
+    for name, text in spec.pop("_files", {}).items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "bad.stl").write_text("not a mesh")
+
+
+@pytest.mark.parametrize(("change", "key", "words"), BAD_SPECS)
 def test_bad_specs_name_the_file_and_the_key(tmp_path, change, key, words):
-    with pytest.raises(SpecError) as caught:
-        bad(tmp_path, change)
-    assert caught.value.key == key
-    assert caught.value.source.endswith("bad.toml")
-    message = str(caught.value)
+    spec = spec_of("so101")
+    change(spec)
+    bad_files(tmp_path, spec)
+    path = write(tmp_path / "bad.toml", spec)
+    with pytest.raises(StaticsError) as caught:
+        robots.from_spec(path)
+    error = caught.value
+    message = str(error)
+    if isinstance(error, UnknownNameError):
+        assert key in error.kind and "bad.toml" in error.kind and words in message
+        return
+    assert isinstance(error, SpecError), message
+    assert error.key == key
+    assert error.source.endswith("bad.toml")
     assert "bad.toml" in message and repr(key) in message and words in message
-    assert "allowed" in message
+    assert "allowed" in message and "\n" not in message
+
+
+def test_a_urdf_failure_names_the_urdf_and_its_line(tmp_path):
+    spec = spec_of("so101")
+    mesh_line = SMALL_URDF.replace('<sphere radius="0.01"/>', '<mesh filename="tip.stl"/>')
+    urdf_part(mesh_line)(spec)
+    bad_files(tmp_path, spec)
+    with pytest.raises(SpecError) as caught:
+        robots.from_spec(write(tmp_path / "bad.toml", spec))
+    line = next(i for i, text in enumerate(mesh_line.splitlines(), 1) if "tip.stl" in text)
+    assert f"{tmp_path / 'arm.urdf'}, row {line}: mesh 'tip.stl' not found" in str(caught.value)
+
+
+def test_out_of_range_values_name_the_joint_value_and_range(tmp_path, every):
+    model = every["so101"].model
+    joint = model.joints[model.getJointId("gripper")]
+    low, high = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
+    with pytest.raises(SpecError) as caught:
+        bad(tmp_path, put(["configurations", "q_grasp", "gripper"], 9.0))
+    assert f"joint 'gripper' = 9 is outside its range [{low:.6g}, {high:.6g}] rad" in str(
+        caught.value
+    )
+    (tmp_path / "small.urdf").write_text(SMALL_URDF)
+    spec = {
+        "name": "small",
+        "parts": [{"urdf": str(tmp_path / "small.urdf")}],
+        "configurations": {"q_grasp": {}, "q_open": {"hinge": 0.7}},
+    }
+    with pytest.raises(SpecError, match=r"'hinge' = 0 \(not set: its neutral value\) is outside"):
+        robots.from_spec(spec)
+    spec["configurations"]["q_grasp"] = {"hinge": 0.6}
+    assert robots.from_spec(spec).q_grasp.tolist() == [0.6]
+
+
+def test_an_added_frame_must_have_a_new_name(tmp_path):
+    (tmp_path / "small.urdf").write_text(SMALL_URDF.replace('"tip"', '"tip_pad"'))
+    spec = {
+        "name": "small",
+        "parts": [{"urdf": str(tmp_path / "small.urdf")}],
+        "fingertips": [
+            {"name": "tip", "frame": "tip_pad", "kind": "pad", "normal": [1.0, 0.0, 0.0]}
+            | {"size": [0.01, 0.01]}
+        ],
+        "configurations": {"q_grasp": {"hinge": 0.6}, "q_open": {"hinge": 0.6}},
+    }
+    with pytest.raises(SpecError, match="'tip_pad' is already a frame of the model") as caught:
+        robots.from_spec(spec)
+    assert caught.value.key == "fingertips[0].name"
+    spec["fingertips"][0]["name"] = "pad"
+    assert robots.from_spec(spec).fingertips[0].frame == "pad_pad"
 
 
 def test_a_joint_in_two_limit_groups_is_refused(tmp_path):
@@ -495,18 +632,80 @@ def test_a_joint_in_two_limit_groups_is_refused(tmp_path):
     assert caught.value.key == "limits[1].joints"
 
 
-def test_a_missing_urdf_and_a_missing_spec_file(tmp_path):
-    def change(spec):
-        spec["parts"] = [{"urdf": "no_such_arm.urdf"}]
+def test_a_zero_urdf_effort_needs_a_limit_group(tmp_path):
+    (tmp_path / "small.urdf").write_text(SMALL_URDF.replace('effort="3"', 'effort="0"'))
+    spec = {
+        "name": "small",
+        "parts": [{"urdf": str(tmp_path / "small.urdf")}],
+        "configurations": {"q_grasp": {"hinge": 0.6}, "q_open": {"hinge": 0.6}},
+    }
+    with pytest.raises(SpecError, match="'hinge' have no usable effort limit"):
+        robots.from_spec(spec)
+    spec["limits"] = [{"joints": ["hinge"], "value": 2.0, "source": "user"}]
+    assert robots.from_spec(spec).effort_limits.tolist() == [2.0]
 
-    with pytest.raises(SpecError, match="does not exist") as caught:
-        bad(tmp_path, change)
-    assert caught.value.key == "parts[0].urdf"
-    assert str(tmp_path / "no_such_arm.urdf") in str(caught.value)
+
+def test_spec_files_that_cannot_be_read(tmp_path):
+    """Missing, a directory, a FIFO (never opened: it would block), too large, Latin-1."""
     with pytest.raises(SpecError, match="no such file"):
         robots.from_spec(tmp_path / "nowhere.toml")
     with pytest.raises(SpecError, match="no such file"):
         robots.load(tmp_path / "nowhere.toml")
+    (tmp_path / "folder.toml").mkdir()
+    with pytest.raises(SpecError, match="not a regular file"):
+        robots.from_spec(tmp_path / "folder.toml")
+    os.mkfifo(tmp_path / "fifo.toml")
+    with pytest.raises(SpecError, match="not a regular file"):
+        robots.from_spec(tmp_path / "fifo.toml")
+    large = tmp_path / "large.toml"
+    large.write_text(to_toml(spec_of("so101")) + "#" * MAX_SPEC_BYTES)
+    with pytest.raises(SpecError, match="too large") as caught:
+        robots.from_spec(large)
+    assert str(MAX_SPEC_BYTES) in str(caught.value)
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(to_toml(spec_of("so101")).replace("so101", "s\xf6101").encode("latin-1"))
+    with pytest.raises(SpecError, match="not UTF-8 text \\(byte 0xf6 at offset"):
+        robots.from_spec(latin)
+    broken = tmp_path / "broken.toml"
+    broken.write_text("name = \n")
+    with pytest.raises(SpecError, match="not valid TOML"):
+        robots.from_spec(broken)
+
+
+@pytest.mark.parametrize("value", [None, 123, b'name = "x"', 1.5, ["so101.toml"], ""])
+def test_from_spec_takes_a_path_or_a_mapping(value):
+    with pytest.raises(InvalidValueError, match="spec="):
+        robots.from_spec(value)
+
+
+def test_from_spec_name_and_load_arguments_are_checked():
+    with pytest.raises(InvalidValueError, match="name=5"):
+        robots.from_spec(SPECS_DIR / "so101.toml", name=5)
+    for value in (None, 5, ""):
+        with pytest.raises(InvalidValueError, match="robot name"):
+            robots.load(value)
+    with pytest.raises(InvalidValueError, match="statics robot init ur3_gripper"):
+        robots.load("ur3_gripper")
+    with pytest.raises(UnknownNameError, match="pand"):
+        robots.load("pand")
+
+
+def test_register_checks_its_arguments_before_any_work(monkeypatch, tmp_path):
+    monkeypatch.setattr(robots, "_registry", dict(robots._registry))  # restored after the test
+    with pytest.raises(InvalidValueError, match="name=5"):
+        robots.register(5, EXAMPLE)
+    with pytest.raises(InvalidValueError, match="name=''"):
+        robots.register("", EXAMPLE)
+    with pytest.raises(InvalidValueError, match="spec_or_builder=42"):
+        robots.register("x", 42)
+    with pytest.raises(SpecError, match=r"'parts\[0\]\.xyz'"):  # read and checked now
+        spec = spec_of("so101")
+        spec["parts"][0]["xyz"] = [1e300, 0.0, 0.0]
+        robots.register("x", spec)
+    assert "x" not in robots.available()
+    robots.register("y", lambda: "not an assembly")
+    with pytest.raises(InvalidValueError, match="an Assembly"):
+        robots.load("y")
 
 
 @pytest.mark.parametrize(
@@ -518,6 +717,12 @@ def test_a_missing_urdf_and_a_missing_spec_file(tmp_path):
         (put(["configurations", "q_grasp", "wrist_rol"], 0.0), "joint", "wrist_roll"),
         (put(["parts", 0, "robot"], "so_101"), "example-robot-data robot", "so101"),
         (put(["locked", "joints"], ["roots_joint"]), "joint", "root_joint"),
+        (put(["placement"], {"fingertips": ["fixed_jaws"]}), "fingertip", "fixed_jaw"),
+        (
+            append(["parts"], {"robot": "so101", "prefix": "b_", "parent_frame": "gripper_lnk"}),
+            "frame",
+            "gripper_link",
+        ),
     ],
 )
 def test_unknown_names_list_close_matches(tmp_path, change, kind, close):
@@ -528,12 +733,47 @@ def test_unknown_names_list_close_matches(tmp_path, change, kind, close):
     assert close in caught.value.close_matches
 
 
-def test_cli_describes_a_spec_and_budgets_it(capsys):
-    from statics.cli.main import main
+def cli_error(capsys, argv):
+    """Exit status and stderr of the command line (which must print no traceback)."""
+    status = main(argv)
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    return status, err
 
+
+def test_bad_specs_on_the_command_line_exit_2_with_one_line(tmp_path, capsys):
+    cases = {"garbage.urdf": "garbage <<<", "empty.urdf": "", "spec.urdf": 'name = "x"\n'}
+    for name, text in cases.items():
+        (tmp_path / name).write_text(text)
+    spec = spec_of("so101")
+    spec["parts"].append({"robot": "so101"})
+    twice = write(tmp_path / "twice.toml", spec)
+    spec = spec_of("so101")
+    spec["parts"][0]["xyz"] = [1e300, 0.0, 0.0]
+    far = write(tmp_path / "far.toml", spec)
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes('name = "s\xf6101"\n'.encode("latin-1"))
+    (tmp_path / "dir.toml").mkdir()
+    runs = [
+        ["robot", "describe", str(tmp_path / "garbage.urdf")],
+        ["robot", "describe", str(tmp_path / "empty.urdf")],
+        ["robot", "init", str(tmp_path / "spec.urdf")],
+        ["budget", "--robot", str(twice)],
+        ["budget", "--robot", str(far)],
+        ["robot", "describe", str(latin)],
+        ["robot", "describe", str(tmp_path / "dir.toml")],
+        ["robot", "describe", "no_such_robot"],
+    ]
+    for argv in runs:
+        status, err = cli_error(capsys, argv)
+        assert status == 2, (argv, err)
+        assert err.count("\n") == 1 and err.startswith("statics "), err
+
+
+def test_cli_describes_a_spec_and_budgets_it(capsys):
     assert main(["robot", "describe", str(SPECS_DIR / "so101.toml")]) == 0
     out = capsys.readouterr().out
-    assert "gripper_link_pad" in out and "STS3215" in out and "fixed_jaw" in out
+    assert "fixed_jaw_pad" in out and "STS3215" in out and "fixed_jaw" in out
     assert main(["budget", "--robot", str(EXAMPLE)]) == 0
     out = capsys.readouterr().out
     assert "kinova_allegro" in out and URDF_FALLBACK in out and "Status: OK" in out

@@ -279,15 +279,33 @@ def _evaluate_parser(commands: Any) -> argparse.ArgumentParser:
 
 
 def _robot_parser(commands: Any) -> argparse.ArgumentParser:
-    robot = commands.add_parser("robot", help="inspect a robot or a robot spec file")
+    robot = commands.add_parser("robot", help="inspect a robot, or write a spec for one")
     robot_commands = robot.add_subparsers(dest="robot_command", required=True)
     describe = robot_commands.add_parser(
         "describe",
-        help="joints, effort limits and their sources, fingertips and frames",
+        help="joints, effort limits and their sources, links, fingertips and frames",
         description="Prints a robot's joints (type, position range, effort limit and its "
-        "source), its fingertips (kind, frame, joints) and its frames: what a spec file refers to.",
+        "source, the URDF's effort), its links with their collision geometry, its "
+        "fingertips (kind, frame, joints) or, without any, the frames that could be "
+        "fingertips, and its frames: what a spec file refers to. ROBOT is a robot name, "
+        "a spec file (PATH.toml), an example-robot-data name or a URDF file (no spec needed).",
     )
-    describe.add_argument("robot", help="a robot name or the path of a spec file (PATH.toml)")
+    describe.add_argument(
+        "robot", help="a robot name, PATH.toml, an example-robot-data name or PATH.urdf"
+    )
+    init = robot_commands.add_parser(
+        "init",
+        help="print a starting spec (TOML) for an example-robot-data robot or a URDF",
+        description="Prints a commented starting spec: the model (and --hand mounted on "
+        "its end frame), every joint, the URDF's effort limits flagged as such, q_grasp "
+        "and q_open at the neutral configuration, and the candidate fingertip frames as "
+        "commented [[fingertips]] entries. Save it (statics robot init X > my.toml), check "
+        "it with statics robot describe my.toml, then choose the fingertips.",
+    )
+    init.add_argument("robot", help="an example-robot-data name or PATH.urdf (the arm, or a hand)")
+    init.add_argument(
+        "--hand", metavar="ROBOT", help="a hand (example-robot-data name or PATH.urdf) to mount"
+    )
     return robot
 
 

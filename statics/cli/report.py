@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from robots.assembly import Assembly
+from robots.survey import fingertip_candidates, link_geometries
 from statics.manipulator.budget import CapacityStatus, TorqueBudget
 from statics.sim.hold import HoldResult
 
@@ -261,20 +262,55 @@ def format_hold(hold: HoldResult) -> str:
 
 
 def format_robot(assembly: Assembly) -> str:
-    """Joints, limits, fingertips and frames of a ``robots.Assembly``."""
+    """Joints, limits, links and their collision geometry, fingertips (or, without any,
+    the frames that could be fingertips) and frames of a ``robots.Assembly``."""
     model = assembly.model
     joints = []
     for j in range(1, model.njoints):
         joint = model.joints[j]
-        limit = "-"
-        source = "-"
+        limit = source = urdf = "-"
         if joint.nv == 1:
             limit = f"{assembly.effort_limits[joint.idx_v]:g}"
             source = assembly.limits_source[joint.idx_v]
+            urdf = f"{model.effortLimit[joint.idx_v]:g}"
         lower = model.lowerPositionLimit[joint.idx_q]
         upper = model.upperPositionLimit[joint.idx_q]
         joints.append(
-            (model.names[j], joint.shortname(), f"[{lower:.3g}, {upper:.3g}]", limit, source)
+            (model.names[j], joint.shortname(), f"[{lower:.3g}, {upper:.3g}]", limit, urdf, source)
+        )
+    frames = sorted({frame.name for frame in model.frames} - {"universe"})
+    header = f"{assembly.name}" + (f" ({assembly.description})" if assembly.description else "")
+    return "\n".join(
+        [
+            f"{header}: nq = {model.nq}, nv = {model.nv}, "
+            f"{assembly.collision_model.ngeoms} collision geometries",
+            "",
+            _table(joints, ["joint", "type", "range", "limit", "URDF", "limit source"], left=2),
+            "",
+            _table(
+                link_geometries(model, assembly.collision_model),
+                ["link", "collision geometry", "shape"],
+                left=3,
+            ),
+            "",
+            _fingertip_lines(assembly),
+            "",
+            f"Frames ({len(frames)}): " + ", ".join(frames),
+        ]
+    )
+
+
+def _fingertip_lines(assembly: Assembly) -> str:
+    """The fingertips' table, or the candidate frames when there are none."""
+    if not assembly.fingertips:
+        candidates = [
+            (c.frame, c.reason, ", ".join(c.joints) or "-")
+            for c in fingertip_candidates(assembly.model, assembly.collision_model)
+        ]
+        return (
+            "No fingertips: a budget needs [[fingertips]] in the spec (docs/spec.md). "
+            "Frames that could be fingertips:\n"
+            + _table(candidates, ["frame", "why", "joints that move it"], left=3)
         )
     tips = [
         (
@@ -284,20 +320,9 @@ def format_robot(assembly: Assembly) -> str:
             f"r = {1e3 * tip.radius:g} mm"
             if tip.pad_size is None
             else f"{1e3 * tip.pad_size[0]:g} x {1e3 * tip.pad_size[1]:g} mm",
-            ", ".join(tip.joints),
+            ", ".join(tip.joints) or "- (rigid)",
+            "yes" if tip.can_close else "no (rigid)",
         )
         for tip in assembly.fingertips
     ]
-    frames = sorted({frame.name for frame in model.frames} - {"universe"})
-    return "\n".join(
-        [
-            f"{assembly.name}: nq = {model.nq}, nv = {model.nv}, "
-            f"{assembly.collision_model.ngeoms} collision geometries",
-            "",
-            _table(joints, ["joint", "type", "range", "limit", "limit source"]),
-            "",
-            _table(tips, ["fingertip", "kind", "frame", "size", "joints"]),
-            "",
-            f"Frames ({len(frames)}): " + ", ".join(frames),
-        ]
-    )
+    return _table(tips, ["fingertip", "kind", "frame", "size", "joints", "closes"], left=6)

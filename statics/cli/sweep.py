@@ -11,11 +11,12 @@ import numpy as np
 import robots
 from statics.cli.common import EXIT_DOES_NOT_HOLD, EXIT_HOLDS, EXIT_UNDECIDED, dask_client
 from statics.cli.parser import budget_options
+from statics.exceptions import InvalidValueError
 from statics.manipulator.budget import BudgetStatus
 from statics.manipulator.sweep import BUDGET_STATUSES, Sweep, sweep
 from statics.manipulator.torques import hand_joint
 from statics.manipulator.trajectory import read_trajectory, write_result_csv
-from statics.manipulator.workspace import arm_joints, sample_configurations
+from statics.manipulator.workspace import arm_joints, sample_configurations, sampleable_joints
 from statics.pictures.plots import trajectory_plot, workspace_plot
 
 
@@ -32,6 +33,12 @@ def _configurations(
         return trajectory.Q, trajectory.time, trajectory.joints
     tips = [tip.frame_id for tip in assembly.fingertips]
     joints = tuple(args.joints or arm_joints(model, hand_joint(model, tips)))
+    if not joints:
+        raise InvalidValueError(
+            "--joints",
+            "(not given, and no arm carries every fingertip: a hand on a fixed base)",
+            f"the joints to sample, --joints NAME ..., of: {', '.join(sampleable_joints(model))}",
+        )
     samples = sample_configurations(
         model, assembly.collision_model, assembly.q_grasp, joints, args.samples, args.seed
     )

@@ -66,11 +66,18 @@ def sample_configurations(
 
     Raises:
         UnknownNameError: a joint not in the model (close matches listed).
-        InvalidValueError: ``n < 1``, a joint without finite limits or with more than one
-            coordinate, or fewer than ``n`` free samples in ``max_draws`` (default 20 n) draws.
+        InvalidValueError: ``n < 1``, no joints (the message lists those that could be
+            sampled), a joint without finite limits or with more than one coordinate, or
+            fewer than ``n`` free samples in ``max_draws`` (default 20 n) draws.
     """
     if n < 1:
         raise InvalidValueError("samples", n, "at least 1")
+    if isinstance(joints, str):
+        raise InvalidValueError("joints", joints, "a sequence of joint names")
+    if not joints:
+        raise InvalidValueError(
+            "joints", tuple(joints), f"one or more of {', '.join(sampleable_joints(model))}"
+        )
     q_base = as_array("q_base", q_base, (model.nq,))
     names = list(model.names)
     indices = []
@@ -101,6 +108,17 @@ def sample_configurations(
             "samples", n, f"at most {len(kept)} collision-free samples in {drawn} draws"
         )
     return Samples(read_only(np.array(kept)), tuple(joints), drawn, drawn - n)
+
+
+def sampleable_joints(model: pin.Model) -> tuple[str, ...]:
+    """The joints :func:`sample_configurations` can sample: one coordinate, finite limits."""
+    return tuple(
+        model.names[j]
+        for j in range(1, model.njoints)
+        if model.nqs[j] == 1
+        and np.isfinite(model.lowerPositionLimit[model.idx_qs[j]])
+        and np.isfinite(model.upperPositionLimit[model.idx_qs[j]])
+    )
 
 
 def arm_joints(model: pin.Model, hand_joint: int) -> tuple[str, ...]:
