@@ -10,8 +10,10 @@ to the world or to a frame of the parts above with ``pin.appendModel``. A part's
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import collections
+from collections.abc import Iterator, Sequence
 
+import numpy as np
 import pinocchio as pin
 
 from robots.sources import Models
@@ -68,11 +70,55 @@ def names(models: Models) -> Iterator[tuple[str, str]]:
     yield from (("visual geometry", g.name) for g in models.visual.geometryObjects)
 
 
+#: Put after a frame name while Pinocchio runs, for frames that share a name with a frame
+#: of another type (z1's ``gripperStator`` is a link and a fixed joint): Pinocchio's
+#: lookups by name refuse such models.
+_SHARED = "\x00shared-name-"
+
+
+def unshare_frame_names(model: pin.Model) -> None:
+    """Rename, in place, each non-body frame whose name another frame also has."""
+    counts = collections.Counter(frame.name for frame in model.frames)
+    for i in range(model.nframes):
+        frame = model.frames[i]
+        if counts[frame.name] > 1 and frame.type != pin.FrameType.BODY:
+            frame.name = f"{frame.name}{_SHARED}{i}"
+
+
+def restore_frame_names(model: pin.Model) -> None:
+    """Undo :func:`unshare_frame_names` on ``model`` (or on a model built from one)."""
+    for i in range(model.nframes):
+        frame = model.frames[i]
+        if _SHARED in frame.name:
+            frame.name = frame.name.split(_SHARED)[0]
+
+
 def mount(base: Models, part: Models, frame_id: int, pose: pin.SE3) -> Models:
     """``part`` appended to ``base``: its root placed at ``pose`` in ``base``'s frame
-    ``frame_id`` (``pin.appendModel``; names must not clash)."""
-    model, collision = pin.appendModel(
-        base.model, part.model, base.collision, part.collision, frame_id, pose
-    )
-    _, visual = pin.appendModel(base.model, part.model, base.visual, part.visual, frame_id, pose)
+    ``frame_id`` (``pin.appendModel``; names must not clash).
+
+    Raises:
+        ValueError: Pinocchio's, when it cannot append the models.
+    """
+    a, b = pin.Model(base.model), pin.Model(part.model)
+    unshare_frame_names(a)
+    unshare_frame_names(b)
+    model, collision = pin.appendModel(a, b, base.collision, part.collision, frame_id, pose)
+    _, visual = pin.appendModel(a, b, base.visual, part.visual, frame_id, pose)
+    restore_frame_names(model)
     return Models(model, collision, visual)
+
+
+def reduce(models: Models, joint_ids: Sequence[int], q_ref: np.ndarray) -> Models:
+    """``models`` with the joints ``joint_ids`` locked at ``q_ref`` (``pin.buildReducedModel``).
+
+    Raises:
+        ValueError: Pinocchio's, when it cannot reduce the model.
+    """
+    model = pin.Model(models.model)
+    unshare_frame_names(model)
+    reduced, (collision, visual) = pin.buildReducedModel(
+        model, [models.collision, models.visual], list(joint_ids), q_ref
+    )
+    restore_frame_names(reduced)
+    return Models(reduced, collision, visual)

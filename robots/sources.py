@@ -27,7 +27,7 @@ from pathlib import Path
 import example_robot_data
 import pinocchio as pin
 
-from statics.exceptions import FileFormatError, PathError, UnknownNameError
+from statics.exceptions import FileFormatError, InvalidValueError, PathError, UnknownNameError
 from statics.validation import input_file
 
 #: Largest URDF file read [bytes] (16 MiB): the largest URDF of example-robot-data
@@ -67,6 +67,7 @@ def load_robot(name: str) -> Models:
 
     Raises:
         UnknownNameError: not an example-robot-data name (close matches listed).
+        InvalidValueError: example-robot-data cannot load it here (a missing dependency).
     """
     if name not in example_robot_data.robots_loader.ROBOTS:
         raise UnknownNameError("example-robot-data robot", name, robot_names())
@@ -75,9 +76,16 @@ def load_robot(name: str) -> Models:
 
 @functools.lru_cache(maxsize=CACHED_ROBOTS)
 def _parsed_robot(name: str) -> Models:
-    # Kept per process: a second copy of so101 (its meshes take seconds to parse) or a
-    # third TriFinger finger costs a model copy, microseconds, instead of a parse.
-    robot = example_robot_data.load(name)
+    # Kept per process, handed out as copies. Measured on the 2-core machine: a second
+    # so101 5.7 s -> 13 us; trifinger.toml, one finger_edu parsed for three parts,
+    # 0.3 s -> 8 ms.
+    try:
+        robot = example_robot_data.load(name)
+    except (ImportError, OSError, RuntimeError, ValueError) as error:  # its loader's own
+        message = " ".join(str(error).split())
+        raise InvalidValueError(
+            "robot", name, f"a robot example-robot-data loads here ({message})"
+        ) from None
     return Models(robot.model, robot.collision_model, robot.visual_model)
 
 
@@ -166,10 +174,15 @@ def load_models(source: str | os.PathLike) -> Models:
     Raises:
         UnknownNameError: neither an example-robot-data name nor an existing file
             (example-robot-data's close matches listed).
+        InvalidValueError: ``source`` is not a non-empty string or path.
         PathError, FileFormatError: as :func:`load_urdf`.
     """
-    text = os.fspath(source)
-    if isinstance(text, str) and text in example_robot_data.robots_loader.ROBOTS:
+    if not isinstance(source, (str, os.PathLike)) or not os.fspath(source):
+        raise InvalidValueError(
+            "source", source, "an example-robot-data name or the path of a URDF file"
+        )
+    text = str(os.fspath(source))
+    if text in example_robot_data.robots_loader.ROBOTS:
         return load_robot(text)
     if not Path(text).exists():
         raise UnknownNameError(

@@ -50,7 +50,7 @@ import pinocchio as pin
 
 from robots.assembly import Assembly, closing_direction, configuration
 from robots.fingertips import ContactKind, Fingertip
-from robots.mounting import WORLD_FRAMES, mount, names, placed, prefixed
+from robots.mounting import WORLD_FRAMES, mount, names, placed, prefixed, reduce
 from robots.sources import MAX_URDF_BYTES, Models, load_robot, load_urdf, robot_names
 from robots.tables import MAX_ANGLE, Table, read_spec
 from statics.exceptions import (
@@ -388,11 +388,11 @@ def assemble(spec: Spec) -> Models:
         check_clashes(spec.parts, index, models, owners)
         try:
             mounted = mount(mounted, models, parent, part.pose)
-        except ValueError as error:  # pin.appendModel's, e.g. a name on two frame types
+        except ValueError as error:  # pin.appendModel's
             raise part.table.error(
                 "robot" if part.robot else "urdf",
-                f"Pinocchio cannot mount it ({error})",
-                "models whose frame names are unique (rename the URDF's duplicates)",
+                f"Pinocchio cannot mount {part.label!r} ({' '.join(str(error).split())})",
+                "a model Pinocchio can append to the parts above",
             ) from None
     return mounted
 
@@ -405,7 +405,7 @@ def load_part(part: PartSpec) -> Models:
         return load_urdf(str(part.urdf), [str(d) for d in part.package_dirs])
     except (FileFormatError, PathError) as error:
         raise part.table.error(
-            "urdf", str(error), "a URDF that Pinocchio reads, with its meshes"
+            "urdf", f"({part.label!r}) {error}", "a URDF that Pinocchio reads, with its meshes"
         ) from None
 
 
@@ -517,11 +517,14 @@ def lock(spec: Spec, models: Models) -> Models:
     given = joint_values(model, at)
     q_ref = configuration(model, given)
     check_in_range(model, at, q_ref, given, joints)
-    ids = [model.getJointId(joint) for joint in joints]
-    reduced, (collision, visual) = pin.buildReducedModel(
-        model, [models.collision, models.visual], ids, q_ref
-    )
-    return Models(reduced, collision, visual)
+    try:
+        return reduce(models, [model.getJointId(joint) for joint in joints], q_ref)
+    except ValueError as error:  # pin.buildReducedModel's
+        raise locked.error(
+            "joints",
+            f"Pinocchio cannot lock them in this model ({' '.join(str(error).split())})",
+            "joints Pinocchio can lock (or no [locked] table)",
+        ) from None
 
 
 def collision_radius(models: Models, tip: TipSpec, fid: int) -> float:

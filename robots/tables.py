@@ -9,6 +9,7 @@ what is allowed.
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 import os
@@ -143,17 +144,21 @@ class Table:
         return Table(data, self.source, self.path(key))
 
     def tables(self, key: str, allowed: str, required: bool = True) -> list[Table]:
-        """An array of tables (``[[key]]``); empty when absent and not ``required``."""
+        """An array of tables (``[[key]]``): at least one when ``required``, else possibly
+        empty or absent."""
         if key not in self.data and not required:
             return []
         items = self.get(key, (list, tuple), allowed)
-        if not items or not all(isinstance(item, Mapping) for item in items):
+        if (required and not items) or not all(isinstance(item, Mapping) for item in items):
             raise self.error(key, f"{items!r}", allowed)
         return [Table(item, self.source, f"{self.path(key)}[{i}]") for i, item in enumerate(items)]
 
     def values(self, allowed: str, low: float = -math.inf, high: float = math.inf) -> dict:
         """Every entry of this table as ``{key: finite number in [low, high]}``."""
-        return {str(key): self.number(str(key), allowed, low=low, high=high) for key in self.data}
+        for key in self.data:
+            if not isinstance(key, str):
+                raise self.error(repr(key), "a key that is not a string", "joint names")
+        return {key: self.number(key, allowed, low=low, high=high) for key in self.data}
 
 
 def read_spec(spec: object) -> tuple[Table, Path]:
@@ -165,8 +170,8 @@ def read_spec(spec: object) -> tuple[Table, Path]:
         SpecError: the file does not exist, is not a regular file, is larger than
             :data:`MAX_SPEC_BYTES`, cannot be read, is not UTF-8 or not valid TOML.
     """
-    if isinstance(spec, Mapping):
-        return Table(spec, "<spec mapping>", ""), Path.cwd()
+    if isinstance(spec, Mapping):  # a copy: what the caller changes later changes nothing
+        return Table(copy.deepcopy(dict(spec)), "<spec mapping>", ""), Path.cwd()
     if not isinstance(spec, (str, os.PathLike)) or not os.fspath(spec):
         raise InvalidValueError(
             "spec", spec, "the path of a TOML robot spec (str or os.PathLike) or a mapping"

@@ -47,11 +47,11 @@ class Draft:
     end_frames: tuple[str, ...]
 
 
-def source_entry(source: str | os.PathLike) -> dict[str, str]:
+def source_entry(source: str | os.PathLike, argument: str = "arm") -> dict[str, str]:
     """``{"robot": name}`` or ``{"urdf": absolute path}`` of a model source."""
-    text = os.fspath(source)
-    if not isinstance(text, str) or not text:
-        raise InvalidValueError("robot", source, "an example-robot-data name or a URDF path")
+    if not isinstance(source, (str, os.PathLike)) or not os.fspath(source):
+        raise InvalidValueError(argument, source, "an example-robot-data name or a URDF path")
+    text = str(os.fspath(source))
     if text in robot_names():
         return {"robot": text}
     return {"urdf": str(Path(text).resolve())}
@@ -69,7 +69,7 @@ def draft(arm: str | os.PathLike, hand: str | os.PathLike | None = None) -> Draf
     models = [load_models(arm)]
     end_frames: tuple[str, ...] = ()
     if hand is not None:
-        parts.append(source_entry(hand))
+        parts.append(source_entry(hand, "hand"))
         hand_models = load_models(hand)
         frame = end_frame(models[0].model)
         parts[1]["parent_frame"] = frame
@@ -86,7 +86,9 @@ def draft(arm: str | os.PathLike, hand: str | os.PathLike | None = None) -> Draf
         spec["locked"] = {"joints": roots}
     kept = [j for m in models for j in one_dof_joints(m.model) if j not in roots]
     efforts = {j: e for m in models for j, e in efforts_of(m.model)}
-    spec["limits"] = limit_groups(kept, efforts)
+    groups = limit_groups(kept, efforts)
+    if groups:
+        spec["limits"] = groups
     q = {j: v for m in models for j, v in neutral_in_limits(m.model) if j in kept}
     spec["configurations"] = {"q_grasp": dict(q), "q_open": dict(q)}
     candidates = tuple(c for m in models[-1:] for c in fingertip_candidates(m.model, m.collision))
@@ -189,7 +191,7 @@ def starter_spec_toml(arm: str | os.PathLike, hand: str | os.PathLike | None = N
         lines += ["", "[locked]  # a free-flying base, fixed in the world at neutral"]
         lines.append(f"joints = {toml_value(spec['locked']['joints'])}")
     lines += candidate_lines(d.candidates)
-    lines += limit_lines(spec["limits"], d.models)
+    lines += limit_lines(spec.get("limits", []), d.models)
     lines += configuration_lines(spec["configurations"], d.models)
     return "\n".join(lines) + "\n"
 
