@@ -14,7 +14,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import coal
-import numpy as np
 import pinocchio as pin
 
 #: Names (or parts of names) of an arm's end frame, most likely first.
@@ -145,8 +144,3 @@ def link_geometries(
         (model.frames[g.parentFrame].name, g.name, shape_text(g.geometry))
         for g in collision_model.geometryObjects
     ]
-
-
-def centre_offset(candidate: FingertipCandidate) -> np.ndarray:
-    """The candidate's sphere centre in its frame (zeros without a sphere)."""
-    return np.zeros(3) if candidate.centre is None else np.array(candidate.centre)

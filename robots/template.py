@@ -39,7 +39,9 @@ PLACEHOLDER_LIMIT = 1.0
 
 @dataclass(frozen=True, eq=False)
 class Draft:
-    """The pieces of a starting spec: its mapping, the loaded models, the hand's part."""
+    """A starting spec and what its TOML comments on: the spec (a mapping), the models of
+    its parts (the hand's prefixed), the fingertip candidates of the last part, and the
+    arm's leaf links (where a hand could be mounted; empty without a hand)."""
 
     spec: dict[str, Any]
     models: tuple[Models, ...]
@@ -259,7 +261,9 @@ def limit_lines(groups: list[dict[str, Any]], models: tuple[Models, ...]) -> lis
     return lines
 
 
-def configuration_lines(configurations: dict[str, dict[str, float]], models: tuple[Models, ...]):
+def configuration_lines(
+    configurations: dict[str, dict[str, float]], models: tuple[Models, ...]
+) -> list[str]:
     """``q_grasp`` and ``q_open``, each joint's range in a comment."""
     ranges = {}
     for m in models:

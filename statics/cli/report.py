@@ -278,40 +278,6 @@ def format_robot(assembly: Assembly) -> str:
         joints.append(
             (model.names[j], joint.shortname(), f"[{lower:.3g}, {upper:.3g}]", limit, urdf, source)
         )
-    frames = sorted({frame.name for frame in model.frames} - {"universe"})
-    header = f"{assembly.name}" + (f" ({assembly.description})" if assembly.description else "")
-    return "\n".join(
-        [
-            f"{header}: nq = {model.nq}, nv = {model.nv}, "
-            f"{assembly.collision_model.ngeoms} collision geometries",
-            "",
-            _table(joints, ["joint", "type", "range", "limit", "URDF", "limit source"], left=2),
-            "",
-            _table(
-                link_geometries(model, assembly.collision_model),
-                ["link", "collision geometry", "shape"],
-                left=3,
-            ),
-            "",
-            _fingertip_lines(assembly),
-            "",
-            f"Frames ({len(frames)}): " + ", ".join(frames),
-        ]
-    )
-
-
-def _fingertip_lines(assembly: Assembly) -> str:
-    """The fingertips' table, or the candidate frames when there are none."""
-    if not assembly.fingertips:
-        candidates = [
-            (c.frame, c.reason, ", ".join(c.joints) or "-")
-            for c in fingertip_candidates(assembly.model, assembly.collision_model)
-        ]
-        return (
-            "No fingertips: a budget needs [[fingertips]] in the spec (docs/spec.md). "
-            "Frames that could be fingertips:\n"
-            + _table(candidates, ["frame", "why", "joints that move it"], left=3)
-        )
     tips = [
         (
             tip.name,
@@ -325,4 +291,31 @@ def _fingertip_lines(assembly: Assembly) -> str:
         )
         for tip in assembly.fingertips
     ]
-    return _table(tips, ["fingertip", "kind", "frame", "size", "joints", "closes"], left=6)
+    tip_lines = _table(tips, ["fingertip", "kind", "frame", "size", "joints", "closes"], left=6)
+    if not tips:
+        candidates = [
+            (c.frame, c.reason, ", ".join(c.joints) or "-")
+            for c in fingertip_candidates(model, assembly.collision_model)
+        ]
+        tip_lines = (
+            "No fingertips: a budget needs [[fingertips]] in the spec (docs/spec.md). "
+            "Frames that could be fingertips:\n"
+            + _table(candidates, ["frame", "why", "joints that move it"], left=3)
+        )
+    frames = sorted({frame.name for frame in model.frames} - {"universe"})
+    header = assembly.name + (f": {assembly.description}\n" if assembly.description else ": ")
+    geometries = link_geometries(model, assembly.collision_model)
+    return "\n".join(
+        [
+            f"{header}nq = {model.nq}, nv = {model.nv}, "
+            f"{assembly.collision_model.ngeoms} collision geometries",
+            "",
+            _table(joints, ["joint", "type", "range", "limit", "URDF", "limit source"], left=2),
+            "",
+            _table(geometries, ["link", "collision geometry", "shape"], left=3),
+            "",
+            tip_lines,
+            "",
+            f"Frames ({len(frames)}): " + ", ".join(frames),
+        ]
+    )
