@@ -230,3 +230,45 @@ def test_cli_closes_the_hand_on_an_object_shape(capsys, tmp_path):
     for bad in ("cone:0.1", "box:0.1,0.2", "sphere:-0.04", f"mesh:{tmp_path / 'none.stl'}"):
         assert main(["budget", "--robot", "allegro", "--object", bad]) == 2
         assert "error:" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["so101", "z1"])
+def test_a_rigid_fixed_jaw_stays_and_the_moving_jaw_closes_once(assemblies, name):
+    """The fixed jaw lists no joints: it stays (RIGID); the gripper joint moves by the moving
+    jaw's travel alone (counted twice, it would push the jaw into the ball)."""
+    asm = assemblies[name]
+    placement = asm.place_object(asm.q_grasp)
+    # a ball 1 mm narrower than the pads' gap (the pads sit within a millimetre of the
+    # jaws' meshes: so101's fixed jaw touches it, z1's is 0.5 mm inside it)
+    ball = RigidObject.sphere(placement.shape.size[2] / 2 - 5e-4).moved_to(placement.wMo)
+    closing = close_hand(asm, ball)
+    fixed, moving = closing.fingers
+    assert fixed.status is FingerStatus.RIGID and fixed.travel == 0.0
+    assert moving.status is FingerStatus.REACHED and closing.stayed == ("fixed_jaw",)
+    direction = asm.fingertip("moving_jaw").closing_direction
+    np.testing.assert_allclose(closing.q, asm.q_open + moving.travel * direction, atol=1e-15)
+    # the rigid jaw's distance where it stayed: an independent coal query; it counts as
+    # reaching the ball when within the tolerance
+    distance = finger_distance_on_link(asm, asm.fingertip("fixed_jaw"), closing.q, ball)
+    assert fixed.distance == pytest.approx(distance, abs=1e-12)
+    touches = abs(distance) <= TOL
+    assert touches == (name == "so101")
+    assert closing.reached == (("fixed_jaw", "moving_jaw") if touches else ("moving_jaw",))
+    assert closing.status is (ClosingStatus.CLOSED if touches else ClosingStatus.PARTIAL)
+
+
+def finger_distance_on_link(asm, tip, q, obj):
+    """Smallest coal distance between the object and the geometry of the tip's own link."""
+    model = asm.model
+    joint = model.frames[tip.frame_id].parentJoint
+    data, geometry_data = model.createData(), pin.GeometryData(asm.collision_model)
+    pin.updateGeometryPlacements(model, data, asm.collision_model, geometry_data, q)
+    shape_tf = coal.Transform3s(obj.wMs.rotation, obj.wMs.translation)
+    distances = []
+    for g, wMg in zip(asm.collision_model.geometryObjects, geometry_data.oMg):
+        if g.parentJoint == joint:
+            result = coal.DistanceResult()
+            tf = coal.Transform3s(wMg.rotation, wMg.translation)
+            coal.distance(g.geometry, tf, obj.geometry, shape_tf, coal.DistanceRequest(), result)
+            distances.append(result.min_distance)
+    return min(distances)

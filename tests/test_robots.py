@@ -73,7 +73,9 @@ def test_assembly_is_complete_and_consistent(assemblies, name):
         assert model.existFrame(tip.frame)
         assert model.getFrameId(tip.frame) == tip.frame_id
         assert tip.closing_direction.shape == (model.nv,)
-        assert np.linalg.norm(tip.closing_direction) == pytest.approx(1.0)
+        unit = 1.0 if tip.can_close else 0.0  # rigid: so101's and z1's fixed jaws
+        assert np.linalg.norm(tip.closing_direction) == pytest.approx(unit)
+        assert tip.can_close == (tip.name != "fixed_jaw")
         own = [model.joints[model.getJointId(j)].idx_v for j in tip.joints]
         others = np.delete(tip.closing_direction, own)
         np.testing.assert_array_equal(others, 0.0)
@@ -396,9 +398,9 @@ def test_closing_directions_close_and_q_open_is_open(assemblies, name):
     at_grasp = tip_distances(assembly.q_grasp)
     for i, tip in enumerate(assembly.fingertips):
         closed = tip_distances(pin.integrate(model, assembly.q_grasp, 1e-3 * tip.closing_direction))
-        if tip.name == "fixed_jaw":  # it stays; its closing joint moves the other jaw in
+        if tip.name == "fixed_jaw":  # rigid: it stays
+            assert not tip.can_close and tip.joints == ()
             assert closed[i] == pytest.approx(at_grasp[i], abs=1e-12)
-            assert closed.sum() < at_grasp.sum() - 1e-6
         else:
             assert closed[i] < at_grasp[i] - 1e-6, tip.name
     opened = tip_distances(assembly.q_open)
