@@ -233,6 +233,8 @@ def parse_part(part: Table, index: int, folder: Path) -> PartSpec:
         raise unknown("example-robot-data robot", part, "robot", robot, robot_names())
     if urdf is not None:
         check_urdf_file(part, urdf)
+    if robot is not None and "package_dirs" in part.data:
+        raise part.error("package_dirs", "given with 'robot'", "only with 'urdf'")
     dirs = tuple(folder / d for d in part.strings("package_dirs", "a list of folders", []))
     for d in dirs:
         if not d.is_dir():

@@ -458,11 +458,11 @@ def two_spheres_on_one_origin(spec):
         tip.update(kind="sphere", radius=0.01, frame="gripper_link")
 
 
-def urdf_part(text, name="arm.urdf"):
+def urdf_part(text, name="arm.urdf", dirs=None):
     """A change that replaces the spec's model by a URDF file holding ``text``."""
 
     def change(spec):
-        spec["parts"] = [{"urdf": name}]
+        spec["parts"] = [{"urdf": name} | ({} if dirs is None else {"package_dirs": dirs})]
         spec["_files"] = {name: text}
 
     return change
@@ -506,7 +506,8 @@ BAD_SPECS = [
     (put(["parts", 0, "parent_frame"], "base"), "parts[0].parent_frame", "first part"),
     (put(["parts", 0, "prefix"], 3), "parts[0].prefix", "wrong type"),
     (put(["parts", 0, "name"], ["arm"]), "parts[0].name", "wrong type"),
-    (put(["parts", 0, "package_dirs"], ["no_such_dir"]), "parts[0].package_dirs", "folder"),
+    (put(["parts", 0, "package_dirs"], ["."]), "parts[0].package_dirs", "only with 'urdf'"),
+    (urdf_part(SMALL_URDF, dirs=["no_such_dir"]), "parts[0].package_dirs", "not a folder"),
     (put(["locked", "at"], {"root_joint": "x"}), "locked.at.root_joint", "wrong type"),
     (put(["locked", "way"], 1), "locked.way", "unknown key"),
     (put(["limits", 0, "joints"], ["gripper", "gripper"]), "limits[0].joints", "twice"),
