@@ -3,10 +3,10 @@
 :func:`load_models` turns a source into :class:`Models` (the kinematic model and its
 collision and visual geometry). A URDF is checked before Pinocchio reads it: a
 regular file of at most :data:`MAX_URDF_BYTES`, well-formed XML whose root is
-``<robot>`` with at least one ``<link>``; a mesh that Pinocchio cannot find or
-read is a :class:`statics.FileFormatError` naming the URDF, the line of the mesh
-and the mesh. Relative mesh paths are looked up in the ``package_dirs`` given,
-then in the URDF's own folder.
+``<robot>`` with at least one ``<link>``, each joint between two of them; a mesh
+that Pinocchio cannot find or read is a :class:`statics.FileFormatError` naming the
+URDF, the line of the mesh and the mesh. Relative mesh paths are looked up in the
+``package_dirs`` given, then in the URDF's own folder.
 
 example-robot-data models are package data that never change while a process
 runs: each is parsed once per process and handed out as a fresh copy
@@ -94,8 +94,9 @@ def check_urdf(path: Path) -> ElementTree.Element:
 
     Raises:
         PathError: missing, not a regular file (a directory, FIFO or device), unreadable.
-        FileFormatError: larger than :data:`MAX_URDF_BYTES`, not UTF-8, not well-formed
-            XML, a root element other than ``<robot>``, or no ``<link>``.
+        FileFormatError: larger than :data:`MAX_URDF_BYTES`, not well-formed XML, a root
+            element other than ``<robot>``, no ``<link>``, or a joint whose parent or
+            child is not a link.
     """
     input_file("urdf", path)
     size = path.stat().st_size
@@ -116,7 +117,24 @@ def check_urdf(path: Path) -> ElementTree.Element:
         )
     if root.find("link") is None:
         raise FileFormatError(str(path), 1, "not a URDF: no <link> element")
+    check_joint_links(path, root)
     return root
+
+
+def check_joint_links(path: Path, root: ElementTree.Element) -> None:
+    """Every ``<joint>``'s parent and child name a ``<link>`` (urdfdom would otherwise print
+    its own error lines before refusing the file)."""
+    links = {link.get("name") for link in root.findall("link")}
+    for joint in root.findall("joint"):
+        for end in ("parent", "child"):
+            element = joint.find(end)
+            link = None if element is None else element.get("link")
+            if link not in links:
+                name = joint.get("name", "")
+                line = line_of(path.read_text(errors="replace"), f'"{name}"')
+                raise FileFormatError(
+                    str(path), line, f"joint {name!r}: its {end} link {link!r} is not a <link>"
+                )
 
 
 def load_urdf(path: str | os.PathLike, package_dirs: Sequence[str | os.PathLike] = ()) -> Models:

@@ -534,6 +534,11 @@ BAD_SPECS = [
     (urdf_part("garbage <<<"), "parts[0].urdf", "not well-formed"),
     (urdf_part(""), "parts[0].urdf", "not well-formed"),
     (urdf_part('<robot name="x"></robot>'), "parts[0].urdf", "no <link>"),
+    (
+        urdf_part(SMALL_URDF.replace('<child link="tip"/>', '<child link="top"/>')),
+        "parts[0].urdf",
+        "joint 'hinge': its child link 'top' is not a <link>",
+    ),
     (urdf_part('name = "x"\n[[parts]]\nrobot = "ur5"\n'), "parts[0].urdf", "not well-formed"),
     (
         urdf_part(SMALL_URDF.replace('<sphere radius="0.01"/>', '<mesh filename="tip.stl"/>')),
@@ -745,6 +750,7 @@ def cli_error(capsys, argv):
 
 def test_bad_specs_on_the_command_line_exit_2_with_one_line(tmp_path, capsys):
     cases = {"garbage.urdf": "garbage <<<", "empty.urdf": "", "spec.urdf": 'name = "x"\n'}
+    cases["unlinked.urdf"] = SMALL_URDF.replace('<child link="tip"/>', '<child link="top"/>')
     for name, text in cases.items():
         (tmp_path / name).write_text(text)
     spec = spec_of("so101")
@@ -759,6 +765,7 @@ def test_bad_specs_on_the_command_line_exit_2_with_one_line(tmp_path, capsys):
     runs = [
         ["robot", "describe", str(tmp_path / "garbage.urdf")],
         ["robot", "describe", str(tmp_path / "empty.urdf")],
+        ["robot", "describe", str(tmp_path / "unlinked.urdf")],
         ["robot", "init", str(tmp_path / "spec.urdf")],
         ["budget", "--robot", str(twice)],
         ["budget", "--robot", str(far)],
