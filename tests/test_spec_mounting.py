@@ -280,16 +280,30 @@ def test_two_pads_on_one_frame_get_a_frame_each(fork):
 
 
 def test_a_rigid_fork_is_described_budgeted_and_stays_when_closing(fork, capsys):
+    """Two rigid pads facing each other across the box: only a squeeze could hold it by
+    friction, and no joint makes one (a hyperstatic grasp). The default budget says SLIPS;
+    allowing the passive forces gives the old answer, the squeeze it needs said."""
     assert main(["robot", "describe", str(FORK)]) == 0
     out = capsys.readouterr().out
     assert "left_pad" in out and "right_pad" in out and out.count("no (rigid)") == 2
     b = torque_budget(fork, fork.q_grasp)
-    assert b.status is BudgetStatus.OK  # held from below: the left pad carries it
-    np.testing.assert_allclose(b.tau, budget_torques_by_rnea(fork, b), atol=1e-9)
-    up = [c.wMc.rotation[2, 2] for c in b.contacts]  # the pads' normals: left up, right down
-    np.testing.assert_allclose(up, [1.0, -1.0], atol=1e-6)
-    lift = b.contacts[0].normal_force - b.contacts[1].normal_force
-    assert lift == pytest.approx(0.3 * 9.81, rel=1e-5)
+    assert b.passive_internal.dim == 2  # the squeeze and the torsion pair
+    assert b.status is BudgetStatus.SLIPS and b.capacity.value == 0.0
+    allowed = torque_budget(fork, fork.q_grasp, passive_internal_forces="allow")
+    assert allowed.status is BudgetStatus.OK
+    np.testing.assert_allclose(allowed.tau, budget_torques_by_rnea(fork, allowed), atol=1e-9)
+    normals = [c.wMc.rotation[:, 2] for c in allowed.contacts]  # facing each other, level
+    np.testing.assert_allclose(normals[0], -normals[1], atol=1e-9)
+    assert abs(normals[0][2]) < 1e-2
+    # By hand: each pad carries half the weight by friction at mu / S = 0.25, so the
+    # squeeze is m g / 2 / 0.25 = 5.886 N on each, the preload no joint sets.
+    squeeze = 0.3 * 9.81 / 2 / 0.25
+    assert [c.normal_force for c in allowed.contacts] == pytest.approx([squeeze] * 2, rel=1e-6)
+    assert allowed.preload[0] == pytest.approx(squeeze, rel=1e-6)
+    assert main(["budget", "--robot", str(FORK), "--passive-internal-forces", "allow"]) == 0
+    assert "rely on a preload of 5.886 N" in capsys.readouterr().out
+    assert main(["budget", "--robot", str(FORK)]) == 1
+    assert "the squeeze between left and right" in capsys.readouterr().out
     centre = fork.place_object(fork.q_grasp).wMo
     box = RigidObject.box([0.05, 0.05, 0.055]).moved_to(centre)
     closing = robots.close_hand(fork, box)
@@ -297,8 +311,19 @@ def test_a_rigid_fork_is_described_budgeted_and_stays_when_closing(fork, capsys)
     assert all(f.status is FingerStatus.RIGID and f.travel == 0.0 for f in closing.fingers)
     np.testing.assert_array_equal(closing.q, fork.q_open)
     assert closing.status is robots.ClosingStatus.CLOSED  # both pads touch the 55 mm box
-    assert main(["budget", "--robot", str(FORK), "--object", "box:0.05,0.05,0.055"]) == 0
+    assert main(["budget", "--robot", str(FORK), "--object", "box:0.05,0.05,0.055"]) == 1
     assert "RIGID" in capsys.readouterr().out
+
+
+@pytest.mark.sim
+def test_mujoco_drops_the_box_the_rigid_fork_cannot_squeeze(fork):
+    """Physics agrees with the default verdict: the torques of the forces that rely on the
+    squeeze (allowed) do not make one, and the box falls out of the fork."""
+    allowed = torque_budget(fork, fork.q_grasp, passive_internal_forces="allow")
+    box = RigidObject.box([0.05, 0.05, 0.055]).moved_to(allowed.held.wMo)
+    hold = statics.simulate_hold(fork, allowed, duration=1.0, obj=box)
+    assert hold.status is not statics.HoldStatus.HELD
+    assert torque_budget(fork, fork.q_grasp).status is BudgetStatus.SLIPS
 
 
 def test_a_spec_without_fingertips_describes_but_does_not_budget(capsys):

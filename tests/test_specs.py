@@ -324,7 +324,9 @@ def test_torques_equal_rnea_with_the_reactions_at_20_random_configurations(every
 def test_default_budget_holds_and_balances_the_object_in_the_world(every, name):
     assembly = every[name]
     mass = 0.3
-    b = torque_budget(assembly, assembly.q_grasp, object_mass=mass)
+    # The rigid fork holds only with a squeeze that no joint makes (tests/test_passive.py).
+    passive = "allow" if name == "ur3_fork" else "exclude"
+    b = torque_budget(assembly, assembly.q_grasp, object_mass=mass, passive_internal_forces=passive)
     assert b.status is BudgetStatus.OK, (b.status, b.most_loaded_joint)
     basis = statics.ContactModel.SOFT_FINGER.basis
     total = sum(c.wMc.act(pin.Force(basis @ c.force)).vector for c in b.contacts)
