@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from statics.analysis.quality.metrics import characteristic_length
 from statics.choices import Choice
 from statics.exceptions import InvalidValueError, NoSolutionError, ShapeError
 from statics.limits import MAX_LOAD
@@ -59,6 +60,7 @@ from statics.solvers import (
     DEFAULT_EPS,
     ActiveSetCache,
     Block,
+    ClarabelProblem,
     DaqpProblem,
     PiqpProblem,
     Primal,
@@ -100,9 +102,6 @@ MAX_ITER = {QpSolver.PIQP: 200, QpSolver.DAQP: 2000}
 ACTIVE_SET_CAPACITY = 128
 #: A contact whose forces are all below this [N, N m] is unloaded, in a learned active set.
 UNLOADED_FORCE = 1e-7
-#: The least characteristic length [m] the torque rows are divided by (every contact at
-#: the object's origin), so that its inverse stays finite.
-MIN_LENGTH = 1e-300
 
 
 class ForceStatus(enum.Enum):
@@ -322,6 +321,33 @@ def _margin(H_f: np.ndarray) -> float:
     return -H_f.item(H_f.argmax())
 
 
+def _cone_constraints(
+    grasp: Grasp, edges: int, approximation: ConeApproximation
+) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """The cones as constraints on the forces ``f``: rows ``R`` of ``R f <= 0`` and
+    second-order blocks ``M_i`` (``M_i f`` in Q): the polyhedral faces ``H`` and no block,
+    or the exact cones' ``-N`` and blocks (:meth:`Grasp.exact_cones`)."""
+    if approximation.polyhedral:
+        return grasp.face_matrix(edges, approximation), ()
+    nonneg, second_order = grasp.exact_cones()
+    return -nonneg, second_order
+
+
+def _shifted(
+    rows: np.ndarray, cones: tuple[np.ndarray, ...], normal: list[int]
+) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """The constraints of :func:`_cone_constraints` on ``f - t e_n`` over ``x = (f, t)``
+    (``e_n``: ones at the normal forces ``normal``): every contact's force with its normal
+    force less ``t`` in its cone."""
+    e_n = np.zeros(rows.shape[1])
+    e_n[normal] = 1.0
+
+    def shift(M: np.ndarray) -> np.ndarray:
+        return np.hstack([M, -(M @ e_n)[:, None]])
+
+    return shift(rows), tuple(shift(M) for M in cones)
+
+
 def _normal_bounds(
     grasp: Grasp,
     normal_bounds: npt.ArrayLike | None,
@@ -428,12 +454,14 @@ class ContactForceSolver:
         self.objective = Objective.parse(objective)
         self.edges = check_edges(edges)
         self._G = grasp.grasp_map()
-        # Equilibrium rows as [f; tau / L] (L: the largest contact distance) in the QP:
-        # the same constraint, solved equally well in any unit of length.
-        length = max(float(np.abs(self._G[3:]).max()), MIN_LENGTH)
+        # Equilibrium rows as [f; tau / L] (L: the grasp's characteristic length) in the
+        # QP: the same constraint, solved equally well in any unit of length.
+        length = characteristic_length(grasp)
         rows = np.array([1.0, 1.0, 1.0, 1.0 / length, 1.0 / length, 1.0 / length])
         self._b_of_w = -rows  # b = _b_of_w * w_ext
-        self._H = grasp.face_matrix(edges, self.approximation)
+        self._cone_rows, self._second_order = _cone_constraints(
+            grasp, self.edges, self.approximation
+        )
         self.normal_bounds = _normal_bounds(grasp, normal_bounds, max_normal_force)
         self.solver = QpSolver.parse(solver)
         self._eps = eps
@@ -446,9 +474,11 @@ class ContactForceSolver:
         x_lower, x_upper = np.full(m, -np.inf), np.full(m, np.inf)
         x_lower[normal], x_upper[normal] = self.normal_bounds[:, 0], self.normal_bounds[:, 1]
 
+        equalities = np.vstack([rows[:, None] * self._G, self.internal_constraint])
+        G_in, self._cones = self._cone_rows, self._second_order
         if self.objective is Objective.MIN_NORM:
             P, c = np.eye(m) if weights is None else np.diag(_weights(weights, m)), np.zeros(m)
-            A, G_in = np.vstack([rows[:, None] * self._G, self.internal_constraint]), self._H
+            A = equalities
         else:
             if weights is not None:
                 raise InvalidValueError("weights", weights, "None for 'max_margin'")
@@ -457,14 +487,13 @@ class ContactForceSolver:
                     "max_normal_force", max_normal_force, "a finite bound [N] for 'max_margin'"
                 )
             P, c = np.zeros((m + 1, m + 1)), np.r_[np.zeros(m), -1.0]
-            equalities = np.vstack([rows[:, None] * self._G, self.internal_constraint])
             A = np.hstack([equalities, np.zeros((len(equalities), 1))])
-            G_in = np.hstack([self._H, np.ones((self._H.shape[0], 1))])
+            G_in, self._cones = _shifted(G_in, self._cones, normal)  # (f - t e_n) in the cones
             x_lower, x_upper = np.r_[x_lower, -np.inf], np.r_[x_upper, np.inf]
         self.sparse = self.solver is QpSolver.PIQP and m > SPARSE_ABOVE_DIM
         h = np.zeros(G_in.shape[0])
         self._program = QuadraticProgram(P, c, A, np.zeros(len(A)), G_in, h, x_lower, x_upper)
-        self._problem = self._qp(self._program, "contact forces")
+        self._problem = self._qp(self._program, "contact forces", self._cones)
         self._x_bounds = (x_lower[:m], x_upper[:m])
         # Each wrench is solved for the forces over a load scale s (``_scale``), so that
         # every tolerance is relative to the load; the bounds then scale too, unless they
@@ -474,8 +503,8 @@ class ContactForceSolver:
         finite = np.r_[x_lower[np.isfinite(x_lower)], x_upper[np.isfinite(x_upper)]]
         self._bound_scale = float(np.max(np.abs(finite), initial=0.0))
         self._last_scale = 1.0  # the scale of the main QP's last solve
-        self._least_violation: PiqpProblem | DaqpProblem | None = None
-        self._GH = np.vstack([self._G, self._H])  # residual and margin in one product
+        self._least_violation: PiqpProblem | DaqpProblem | ClarabelProblem | None = None
+        self._GH = np.vstack([self._G, self._cone_rows])  # residual and rows in one product
         self._dim, self._max_margin = m, self.objective is Objective.MAX_MARGIN
         self._cache: ActiveSetCache | None = None
 
@@ -488,15 +517,20 @@ class ContactForceSolver:
 
     def _active_sets(self) -> ActiveSetCache | None:
         """The min-norm family's active-set cache, built on first use; None for
-        ``max_margin``."""
-        if self.objective is not Objective.MIN_NORM:
+        ``max_margin`` and the exact cones."""
+        if self.objective is not Objective.MIN_NORM or not self.approximation.polyhedral:
             return None
         if self._cache is None:
             self._cache = self._active_set_cache()
         return self._cache
 
-    def _qp(self, program: QuadraticProgram, name: str) -> PiqpProblem | DaqpProblem:
-        """``program`` set up in this solver's QP solver, with its options."""
+    def _qp(
+        self, program: QuadraticProgram, name: str, cones: tuple[np.ndarray, ...] = ()
+    ) -> PiqpProblem | DaqpProblem | ClarabelProblem:
+        """``program`` set up in this solver's QP solver, with its options (Clarabel, with
+        the second-order ``cones``, for the exact cones)."""
+        if not self.approximation.polyhedral:
+            return ClarabelProblem(program, cones, name=name)
         return qp_problem(
             self.solver,
             program,
@@ -513,7 +547,7 @@ class ContactForceSolver:
         lower, upper = self._x_bounds
         raised = np.flatnonzero(lower > 0.0)  # f_z >= 0 itself is implied by every cone
         capped = np.flatnonzero(np.isfinite(upper))
-        C, d = self._H, np.zeros(self._H.shape[0])
+        C, d = self._cone_rows, np.zeros(self._cone_rows.shape[0])
         if raised.size or capped.size:
             eye = np.eye(self.grasp.dim)
             C = np.vstack([C, -eye[raised], eye[capped]])
@@ -563,13 +597,26 @@ class ContactForceSolver:
         if f is None:
             return result
         GH_f = self._GH.dot(f)
-        return self._result(result.status, f, GH_f, w, _margin(GH_f[6:]), result.iterations, start)
+        margin = self._margin(f, GH_f)
+        return self._result(result.status, f, GH_f, w, margin, result.iterations, start)
 
     def _solve(self, w: np.ndarray) -> ContactForces:
         """The forces for a checked wrench (the main QP's duals: ``self._problem.duals()``)."""
         start = time.perf_counter()
         status, f, GH_f, margin, iterations = self._forces(w)
         return self._result(status, f, GH_f, w, margin, iterations, start)
+
+    def _margin(self, f: np.ndarray, GH_f: np.ndarray) -> float:
+        """The smallest normal-force slack [N] of forces ``f`` in the cones solved with:
+        the polyhedral one ``-max(H f)`` (``GH_f``: ``[G; H] f``), or the exact one."""
+        if self.approximation.polyhedral:
+            return _margin(GH_f[6:])
+        return float(
+            min(
+                cone_margin(f[s], c.model, c.mu, c.gamma)
+                for s, c in zip(self.grasp.slices, self.grasp.contacts)
+            )
+        )
 
     def _scale(self, w: np.ndarray) -> float:
         """The load scale s [N] of a wrench: its largest force or torque over the length of
@@ -603,7 +650,7 @@ class ContactForceSolver:
         status = _FORCE_STATUS[solver_status]
         f = x[: self._dim] if self._max_margin else x  # max_margin: x = (f, t)
         GH_f = self._GH.dot(f)
-        margin = float(x[-1]) if self._max_margin else _margin(GH_f[6:])
+        margin = float(x[-1]) if self._max_margin else self._margin(f, GH_f)
         # Outside the cones by more than the tolerance, relative to the load and the forces.
         if status is ForceStatus.OPTIMAL and margin < -SOLUTION_TOLERANCE * max(
             s, float(np.abs(f).max())
@@ -613,10 +660,18 @@ class ContactForceSolver:
             least_status, f, least_iterations = self._least_violation_forces(w, s)
             iterations += least_iterations
             GH_f = self._GH.dot(f)
-            margin = _margin(GH_f[6:])
+            margin = self._margin(f, GH_f)
             if least_status is not SolverStatus.OPTIMAL:
                 status = failure_status(least_status)
+            elif self._resisted(GH_f[:6] + w, margin, s):  # the solver judged wrongly
+                status = ForceStatus.NUMERICAL_ERROR
         return status, f, GH_f, margin, iterations
+
+    def _resisted(self, residual: np.ndarray, margin: float, s: float) -> bool:
+        """Whether forces of equilibrium residual ``residual`` and cone margin ``margin``
+        resist the load of scale ``s`` (to :data:`SOLUTION_TOLERANCE`, relative)."""
+        tolerance = SOLUTION_TOLERANCE * s
+        return bool(np.abs(self._b_of_w * residual).max() <= tolerance and margin >= -tolerance)
 
     def _result(
         self,
@@ -681,7 +736,7 @@ class ContactForceSolver:
         else:
             certified, X = cache.solve(self._family_b(W), solve_one, polish)
             forces[certified] = X[certified]
-            margin[certified] = -(forces[certified] @ self._H.T).max(axis=1)
+            margin[certified] = -(forces[certified] @ self._cone_rows.T).max(axis=1)
         return ContactForcesBatch(
             status=status,
             forces=forces,
@@ -703,11 +758,11 @@ class ContactForceSolver:
         if self._least_violation is None:
             m, (lower, upper) = self.grasp.dim, self._x_bounds
             P = self._G.T @ self._G + _LEAST_VIOLATION_REG * np.eye(m)
-            H, h = self._H, np.zeros(self._H.shape[0])
+            H, h = self._cone_rows, np.zeros(self._cone_rows.shape[0])
             C = self.internal_constraint
             A, b = (C, self._internal) if len(C) else (None, None)
             program = QuadraticProgram(P, np.zeros(m), A, b, H, h, lower, upper)
-            self._least_violation = self._qp(program, "least-violation forces")
+            self._least_violation = self._qp(program, "least-violation forces", self._second_order)
         status, f_scaled, iterations = self._least_violation.resolve(
             c=self._G.T @ (w_ext / s), **self._scaled_bounds(s, self._dim)
         )

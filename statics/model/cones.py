@@ -76,10 +76,59 @@ ZERO_FORCE = 1e-9
 
 
 class ConeApproximation(Choice):
-    """Polyhedral approximation of a friction cone."""
+    """How the friction cones are posed: a polyhedral approximation, or the exact cones
+    (second-order cones: :func:`exact_cone`)."""
 
     INNER = "inner"
     OUTER = "outer"
+    EXACT = "exact"
+
+    @property
+    def polyhedral(self) -> bool:
+        """Whether the cones are polygons (faces and edges), not the exact ones."""
+        return self is not ConeApproximation.EXACT
+
+
+@dataclass(frozen=True, eq=False)
+class ExactCone:
+    """A contact's exact friction cone as conic rows of its force ``f`` (d,):
+    ``nonneg @ f >= 0`` and, for each ``M`` of ``second_order``, ``M @ f`` in the
+    second-order cone ``{u : u_0 >= ||(u_1, ...)||}`` (read-only arrays)."""
+
+    nonneg: np.ndarray
+    second_order: tuple[np.ndarray, ...]
+
+
+def _elliptic_rows(mu: float, gamma: float) -> np.ndarray:
+    """``(f_z, f_x / mu, f_y / mu, m_z / gamma)`` as rows over ``(f_x, f_y, f_z, m_z)``."""
+    rows = np.zeros((4, 4))
+    rows[0, 2], rows[1, 0], rows[2, 1], rows[3, 3] = 1.0, 1.0 / mu, 1.0 / mu, 1.0 / gamma
+    return rows
+
+
+@functools.lru_cache(maxsize=64)
+def exact_cone(model: ContactModel, mu: float, gamma: float) -> ExactCone:
+    """The exact cone of the module docstring for checked coefficients: ``f_z >= 0``
+    (frictionless); ``(mu f_z, f_x, f_y)`` in Q^3 (point; soft, with ``gamma f_z -+ m_z
+    >= 0``); ``(f_z, f_x / mu, f_y / mu, m_z / gamma)`` in Q^4 (elliptic)."""
+    nonneg: list[list[float]] = []
+    second: list[np.ndarray] = []
+    if model is ContactModel.FRICTIONLESS:
+        nonneg = [[1.0]]
+    elif model is ContactModel.SOFT_FINGER_ELLIPTIC:
+        second = [_elliptic_rows(mu, gamma)]
+    else:
+        d = model.dim
+        disc = np.zeros((3, d))
+        disc[0, 2], disc[1, 0], disc[2, 1] = mu, 1.0, 1.0
+        second = [disc]
+        if model.has_torsion:
+            nonneg = [[0.0, 0.0, gamma, -1.0], [0.0, 0.0, gamma, 1.0]]
+    rows = np.array(nonneg, dtype=float).reshape(-1, model.dim)
+    blocks = tuple(np.array(M, dtype=float) for M in second)
+    for array in (rows, *blocks):
+        array.flags.writeable = False
+    return ExactCone(rows, blocks)
 
 
 def _forces(f: npt.ArrayLike, model: ContactModel) -> np.ndarray:
@@ -248,11 +297,14 @@ def polyhedral_cone(
     model = ContactModel.parse(model)
     mu, gamma = check_friction(model, mu, gamma)
     edges = check_edges(edges)
+    approximation = ConeApproximation.parse(approximation)
+    if not approximation.polyhedral:
+        raise InvalidValueError("approximation", approximation.value, "'inner' or 'outer'")
     if model is ContactModel.FRICTIONLESS:
         mu = gamma = 0.0
     elif model is ContactModel.POINT:
         gamma = 0.0
-    return _build_cone(model, mu, gamma, int(edges), ConeApproximation.parse(approximation))
+    return _build_cone(model, mu, gamma, int(edges), approximation)
 
 
 @functools.lru_cache(maxsize=32)

@@ -16,7 +16,13 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from statics.exceptions import EmptyContactSetError, InvalidValueError, ShapeError
-from statics.model.cones import DEFAULT_EDGES, ConeApproximation, PolyhedralCone, polyhedral_cone
+from statics.model.cones import (
+    DEFAULT_EDGES,
+    ConeApproximation,
+    PolyhedralCone,
+    exact_cone,
+    polyhedral_cone,
+)
 from statics.model.contacts import Contact, ContactModel
 from statics.model.rank import rank_from_singular_values
 from statics.validation import as_array, as_float_array, as_real, as_se3
@@ -118,6 +124,24 @@ class Grasp:
                     by_friction[friction] = polyhedral_cone(*friction, *key)
             self._cones[key] = tuple(by_friction[(c.model, c.mu, c.gamma)] for c in self._contacts)
         return self._cones[key]
+
+    def exact_cones(self) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+        """The grasp's exact cones as conic rows of the stacked forces ``f`` (m,): the
+        rows ``N`` (p, m) of ``N f >= 0`` and the blocks ``M_i`` (k_i, m) of ``M_i f`` in
+        second-order cones (:func:`statics.model.cones.exact_cone`, each contact's rows at
+        its columns)."""
+        m = self.dim
+        nonneg, second = [], []
+        for c, s in zip(self._contacts, self._slices):
+            cone = exact_cone(c.model, c.mu, c.gamma)
+            rows = np.zeros((len(cone.nonneg), m))
+            rows[:, s] = cone.nonneg
+            nonneg.append(rows)
+            for M in cone.second_order:
+                block = np.zeros((len(M), m))
+                block[:, s] = M
+                second.append(block)
+        return np.vstack([np.zeros((0, m)), *nonneg]), tuple(second)
 
     def span_matrix(
         self,

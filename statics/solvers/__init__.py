@@ -11,6 +11,7 @@ part); the failure policy is in :mod:`statics.solvers.result`.
 from statics.model.rank import RANK_TOLERANCE, numerical_rank, rank_from_singular_values
 from statics.solvers.active_set import ActiveSetCache, Block, QpOptimum
 from statics.solvers.backend import QpSolver, qp_problem
+from statics.solvers.conic import ClarabelProblem
 from statics.solvers.daqp_ import DaqpProblem
 from statics.solvers.family import CertifiedFamily, solve_certified
 from statics.solvers.highs import highs_lp
@@ -26,6 +27,7 @@ __all__ = [
     "ActiveSetCache",
     "Block",
     "CertifiedFamily",
+    "ClarabelProblem",
     "DaqpProblem",
     "LpBatch",
     "LpOptimum",
