@@ -47,15 +47,17 @@ import numpy.typing as npt
 
 from statics.analysis.quality import characteristic_length
 from statics.exceptions import InvalidValueError
-from statics.model.cones import DEFAULT_EDGES, ConeApproximation
+from statics.model.cones import DEFAULT_EDGES, ConeApproximation, cone_margin
 from statics.model.contacts import Contact, ContactModel
 from statics.model.grasp import Grasp
 from statics.model.spatial import scale_torques
-from statics.solvers import highs_lp, numerical_rank
-from statics.validation import as_array
+from statics.solvers import ClarabelProblem, QuadraticProgram, highs_lp, numerical_rank
+from statics.validation import as_array, freeze
 
 #: Smallest LP optimum counted as strictly positive (closure margin, internal-force margin).
 CLOSURE_TOLERANCE = 1e-9
+#: How force closure with the exact cones is decided.
+EXACT_METHOD = "rank G = 6 and a strictly internal force in the exact cones (Clarabel)"
 
 #: The method every closure result reports.
 CLOSURE_METHOD = "rank (SVD) + linear program (scipy HiGHS dual simplex)"
@@ -105,13 +107,13 @@ class InternalForceResult:
     """Outcome of :func:`strictly_internal_force`; ``bool(result)`` is ``exists``.
 
     Attributes:
-        exists: whether a force with ``G f = 0`` lies strictly inside every polyhedral cone.
+        exists: whether a force with ``G f = 0`` lies strictly inside every cone.
         force: the force ``f`` (m,) of largest margin with every normal force <= 1 N.
-        margin: its smallest polyhedral cone margin [N] (normal-force slack, see
+        margin: its smallest cone margin [N] (normal-force slack, see
             :mod:`statics.model.cones`), in [0, 1]; 0 when none exists.
-        cone_margins: each contact's polyhedral margin of ``force`` (k,) [N].
-        residual: ``max|G f|`` [N, N m], the LP's equilibrium error.
-        edges, approximation: the polyhedral cones used.
+        cone_margins: each contact's margin of ``force`` (k,) [N] in the cones used.
+        residual: ``max|G f|`` [N, N m], the program's equilibrium error.
+        edges, approximation: the cones used (edges None for the exact cones).
     """
 
     exists: bool
@@ -119,7 +121,7 @@ class InternalForceResult:
     margin: float
     cone_margins: np.ndarray
     residual: float
-    edges: int
+    edges: int | None
     approximation: ConeApproximation
 
     def __bool__(self) -> bool:
@@ -236,6 +238,11 @@ def force_closure(
     The inner approximation (default) is conservative: a grasp in force closure
     with it is in force closure with the exact cones. The outer one is
     optimistic: a grasp not in force closure with it is not with the exact cones.
+    ``approximation="exact"`` decides it with the exact cones: rank G = 6 (torques
+    over L) and a strictly internal force (:func:`strictly_internal_force`, a
+    second-order-cone program); the margin is then that force's ``s*`` [N], the
+    smallest normal-force slack of the deepest internal force whose normal forces are
+    at most 1 N (there are no primitive wrenches: ``wrenches`` is 0).
 
     Raises:
         InvalidValueError: ``grasp`` is not a Grasp, or ``edges`` is not an integer >= 3.
@@ -244,8 +251,21 @@ def force_closure(
     approximation = ConeApproximation.parse(approximation)
     grasp = _check_grasp(grasp)
     L = characteristic_length(grasp, length)
+    if not approximation.polyhedral:
+        return _exact_verdict(grasp, L)
     W = scale_torques(grasp.primitive_wrenches(edges, approximation), L)
     return _verdict(W, edges, approximation, L)
+
+
+def _exact_verdict(grasp: Grasp, L: float) -> ClosureResult:
+    """Force closure with the exact cones (:func:`force_closure`)."""
+    rank = numerical_rank(scale_torques(grasp.grasp_map(), L))
+    status, margin = ClosureStatus.RANK_DEFICIENT, 0.0
+    if rank == 6:
+        internal = strictly_internal_force(grasp, approximation=ConeApproximation.EXACT)
+        status = ClosureStatus.FORCE_CLOSURE if internal else ClosureStatus.NOT_FORCE_CLOSURE
+        margin = internal.margin
+    return ClosureResult(status, margin, rank, 0, EXACT_METHOD, None, ConeApproximation.EXACT, L)
 
 
 def form_closure(grasp: Grasp) -> ClosureResult:
@@ -281,6 +301,8 @@ def strictly_internal_force(
     """
     approximation = ConeApproximation.parse(approximation)
     grasp = _check_grasp(grasp)
+    if not approximation.polyhedral:
+        return _exact_internal_force(grasp)
     G, H = grasp.grasp_map(), grasp.face_matrix(edges, approximation)
     m = grasp.dim
     c = np.zeros(m + 1)
@@ -311,6 +333,52 @@ def strictly_internal_force(
         float(np.abs(G @ force).max()),
         edges,
         approximation,
+    )
+
+
+def _exact_internal_force(grasp: Grasp) -> InternalForceResult:
+    """:func:`strictly_internal_force` with the exact cones: ``max s`` s.t. ``G f = 0``,
+    every ``f_i - s e_z`` in its exact cone, ``f_z,i <= 1 N`` (a second-order-cone
+    program, Clarabel)."""
+    G, m = grasp.grasp_map(), grasp.dim
+    nonneg, second_order = grasp.exact_cones()
+    e_n = np.zeros(m)
+    normal = [s.start + c.model.normal_index for s, c in zip(grasp.slices, grasp.contacts)]
+    e_n[normal] = 1.0
+    upper = np.full(m + 1, np.inf)
+    upper[normal] = 1.0
+    program = QuadraticProgram(
+        np.zeros((m + 1, m + 1)),
+        np.r_[np.zeros(m), -1.0],
+        np.hstack([G, np.zeros((6, 1))]),
+        np.zeros(6),
+        np.hstack([-nonneg, (nonneg @ e_n)[:, None]]),
+        np.zeros(len(nonneg)),
+        np.full(m + 1, -np.inf),
+        upper,
+    )
+    blocks = [np.hstack([M, -(M @ e_n)[:, None]]) for M in second_order]
+    solution = ClarabelProblem(program, blocks, name="strictly internal force").solve()
+    force = np.array(solution.x[:m]) if solution else np.zeros(m)
+    solution.require("strictly internal force")
+    cone_margins = np.array(
+        [
+            cone_margin(force[s], c.model, c.mu, c.gamma)
+            for s, c in zip(grasp.slices, grasp.contacts)
+        ]
+    )
+    margin = float(cone_margins.min())
+    exists = margin > CLOSURE_TOLERANCE
+    freeze(force, cone_margins)
+    residual = float(np.abs(G @ force).max())
+    return InternalForceResult(
+        exists,
+        force,
+        margin if exists else 0.0,
+        cone_margins,
+        residual,
+        None,
+        ConeApproximation.EXACT,
     )
 
 

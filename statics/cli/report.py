@@ -64,7 +64,11 @@ def _header(b: TorqueBudget) -> list[str]:
         ),
         f"{len(b.contacts)} {b.options.model.value} contacts, mu = {b.options.mu:g}"
         + (f", gamma = {b.options.gamma:g} m" if b.options.model.has_torsion else "")
-        + f", {b.forces.approximation.value} {b.forces.edges}-edge cones",
+        + (
+            f", {b.forces.approximation.value} {b.forces.edges}-edge cones"
+            if b.forces.approximation.polyhedral
+            else ", exact friction cones"
+        ),
         _forces_line(b),
         "",
     ]
@@ -193,7 +197,23 @@ def _verdict_lines(b: TorqueBudget) -> list[str]:
             f"Capacity: {cap.value:.3f}{unit} at this configuration ({assumes}), "
             f"bound by {cap.binding}"
         )
-    return lines
+    return lines + _bracket_lines(b)
+
+
+def _bracket_lines(b: TorqueBudget) -> list[str]:
+    """The exact cones' bracket by the polygons, in words (nothing for polyhedral cones)."""
+    if b.bracket is None:
+        return []
+    (inner, outer), (o_inner, o_outer) = b.bracket.capacity, b.bracket.objective
+    name = {"min_norm": "|f| [N]", "torque_aware": "largest utilisation"}.get(
+        b.options.objective.value, "smallest normal slack [N]"
+    )
+    return [
+        f"Exact friction cones: capacity {b.capacity.value:.3f}, exact; "
+        f"{b.bracket.edges}-edge polygons bracket it in [{inner:.3f}, {outer:.3f}] "
+        f"(inner, outer); the forces' {name} {b.bracket.exact:.4f}, polygons "
+        f"[{min(o_inner, o_outer):.4f}, {max(o_inner, o_outer):.4f}]"
+    ]
 
 
 def format_budget(b: TorqueBudget, fingers: Mapping[str, Sequence[str]] | None = None) -> str:

@@ -17,7 +17,8 @@ Thread safe: each thread works in a ``pin.Data`` of its own
 (:func:`statics.scratch.thread_data`), and the result holds copies of every array
 it was given. Bad input (no robot, q outside the joint limits unless allowed, a
 mass or friction coefficient that is not a real number in range, badly shaped or
-non-finite arrays) raises a :class:`statics.StaticsError` before any work.
+non-finite arrays; an override that is not an option: ``UnknownNameError``) raises a
+:class:`statics.StaticsError` before any work.
 
 A solver failure is never reported as a physical outcome
 (:mod:`statics.solvers.result`): the forces then carry ``MAX_ITER`` or
@@ -33,6 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from statics.manipulator.budget import steps
+from statics.manipulator.budget.bracket import bracket
 from statics.manipulator.budget.capacity import capacity_at
 from statics.manipulator.budget.document import (
     BUDGET_SCHEMA,
@@ -49,6 +51,7 @@ from statics.manipulator.budget.options import (
 )
 from statics.manipulator.budget.result import (
     CAPACITY_CEILING,
+    Bracket,
     BudgetContact,
     BudgetStatus,
     Capacity,
@@ -75,8 +78,7 @@ def torque_budget(
             change some of them by name (``object_mass=1.0``...).
 
     Raises:
-        UnknownNameError: an override that is not an option.
-        InvalidValueError, ShapeError, NonFiniteError: bad input (module docstring).
+        UnknownNameError, InvalidValueError, ShapeError, NonFiniteError: (module docstring)
     """
     clock = steps.Clock()
     options = BudgetOptions.of(options, **overrides)
@@ -93,19 +95,20 @@ def torque_budget(
     design = steps.design(grasp, options, kin, inputs.limits, model)
     clock.lap("grasp")
     found = forces(grasp, design, loads.w_ext, options)
-    tau_grasp = kin.T @ found.chosen.forces
-    tau = kin.tau_gravity + tau_grasp
+    tau = kin.tau_gravity + kin.T @ found.chosen.forces
     clock.lap("forces")
-    joint_names = velocity_names(model)
-    held_capacity = capacity_at(grasp, design, options, loads, oRw, joint_names)
+    names = velocity_names(model)
+    held_capacity = capacity_at(grasp, design, options, loads, oRw, names)
+    exact = (found, design) if not options.cone.polyhedral else None
+    polygons = exact and bracket(grasp, options, exact, loads, oRw, names)
     clock.lap("capacity")
     return TorqueBudget(
         status=steps.statuses([found.chosen.status], tau[None], inputs.limits)[0],
         robot=robot.name,
         q=inputs.q,
-        joint_names=joint_names,
+        joint_names=names,
         tau_gravity=kin.tau_gravity,
-        tau_grasp=tau_grasp,
+        tau_grasp=tau - kin.tau_gravity,
         tau=tau,
         limits=inputs.limits,
         limits_source=inputs.sources,
@@ -117,6 +120,7 @@ def torque_budget(
         same_as_min_norm=found.same_as_min_norm,
         passive_internal=design.passive,
         capacity=held_capacity,
+        bracket=polygons,
         timings=clock.total(),
     )
 
@@ -125,6 +129,7 @@ __all__ = [
     "BUDGET_SCHEMA",
     "CAPACITY_CEILING",
     "DEFAULT_SAFETY_FACTOR",
+    "Bracket",
     "BudgetContact",
     "BudgetInputs",
     "BudgetObjective",

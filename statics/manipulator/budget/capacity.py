@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from statics.manipulator.budget.objectives import solve
 from statics.manipulator.budget.options import BudgetOptions
 from statics.manipulator.budget.result import CAPACITY_CEILING, Capacity, CapacityStatus
 from statics.manipulator.budget.steps import BINDING_TOLERANCE, Design, Loads, to_object
@@ -89,6 +90,24 @@ def solve_capacity(lps: LpBatch, vertices: VertexCache) -> tuple[list[CapacitySt
     return statuses, X
 
 
+def solve_conic(d: Design, lps: LpBatch) -> tuple[list[CapacityStatus], np.ndarray]:
+    """Status and optimum of each capacity problem with the exact cones (second-order cone
+    programs in Clarabel, one by one: no vertex to certify)."""
+    statuses, X = [], np.zeros((len(lps), len(lps.c)))
+    n = len(lps.c)
+    for i in range(len(lps)):
+        program = QuadraticProgram(np.zeros((n, n)), lps.c, lps.A[i], lps.b[i], lps.C[i], lps.d[i])
+        solution = solve(d, program, "capacity")
+        if solution.status is SolverStatus.INFEASIBLE:
+            statuses.append(CapacityStatus.NONE)
+        elif not solution:
+            statuses.append(CapacityStatus.SOLVER_FAILED)
+        else:
+            statuses.append(CapacityStatus.BOUNDED)
+            X[i] = solution.x
+    return statuses, X
+
+
 @dataclass(frozen=True)
 class Capacities:
     """Capacities of N configurations: statuses, values (N,) and what binds them,
@@ -111,7 +130,8 @@ def capacities(
     """Largest ``y`` with ``G f + y direction = -w_fixed`` within the design cones, the
     minimum normal force and every limit (the forces free), at N configurations of one
     grasp (``T`` (N, nv, m), ``g`` (N, nv); ``direction``, ``w_fixed`` (N, 6))."""
-    statuses, X = solve_capacity(capacity_lps(d, T, g, direction, w_fixed), vertices)
+    lps = capacity_lps(d, T, g, direction, w_fixed)
+    statuses, X = solve_capacity(lps, vertices) if not d.cones else solve_conic(d, lps)
     f, y = X[:, : d.m], np.maximum(X[:, d.m], 0.0) + 0.0  # y >= 0; no -0.0
     bounded = np.array([s is CapacityStatus.BOUNDED for s in statuses])
     y[~bounded] = 0.0
@@ -122,9 +142,7 @@ def capacities(
     utilisation = np.abs(g + (T @ f[..., None])[..., 0]) / d.limits
     joints = binding[:, None] & (utilisation >= 1.0 - BINDING_TOLERANCE)
     scale = np.maximum(1.0, np.abs(f).max(axis=1))
-    # Polyhedral normal-force slack of each contact, -max(H_i f_i) (every contact has the
-    # same number of faces, each with -1 at f_n).
-    margins = -(f @ d.H.T).reshape(len(f), len(d.normal), -1).max(axis=2)
+    margins = d.margins(f)
     contacts = binding[:, None] & (margins <= BINDING_TOLERANCE * scale[:, None])
     return Capacities(statuses, y, joints, contacts)
 

@@ -30,7 +30,14 @@ from statics.analysis.forces import ContactForces, ContactForceSolver, ForceStat
 from statics.manipulator.budget.options import BudgetObjective, BudgetOptions
 from statics.manipulator.budget.steps import Design
 from statics.model.grasp import Grasp
-from statics.solvers import PiqpProblem, QuadraticProgram, Solution, SolverStatus, solve_lp
+from statics.solvers import (
+    ClarabelProblem,
+    PiqpProblem,
+    QuadraticProgram,
+    Solution,
+    SolverStatus,
+    solve_lp,
+)
 
 #: Utilisation added to the torque-aware LP optimum when choosing the min-norm forces among them.
 TORQUE_AWARE_SLACK = 1e-7
@@ -74,6 +81,26 @@ def lp(
     )
 
 
+def solve(
+    d: Design, program: QuadraticProgram, name: str, shift: np.ndarray | None = None
+) -> Solution:
+    """``program`` over ``x = f`` or ``(f, y)`` with the design's cones: polyhedral, the
+    LP (:func:`statics.solvers.solve_lp`) or QP (PIQP); exact, with the second-order cones
+    on ``f`` (on ``f - y shift`` if ``shift``) in Clarabel."""
+    if not d.cones:
+        if np.any(program.P):
+            return PiqpProblem(program, name=name).solve()
+        return solve_lp(program, name)
+    n, blocks = len(program.c), []
+    for M in d.cones:
+        block = np.zeros((len(M), n))
+        block[:, : d.m] = M
+        if shift is not None:
+            block[:, d.m] = -(M @ shift)
+        blocks.append(block)
+    return ClarabelProblem(program, blocks, name=name).solve()
+
+
 def utilisation_lp(d: Design, w_ext: np.ndarray) -> Solution:
     """``min y`` s.t. equilibrium, design cones, ``|g + T f| <= y limits``: the
     smallest achievable largest utilisation ``u*``."""
@@ -87,7 +114,7 @@ def utilisation_lp(d: Design, w_ext: np.ndarray) -> Solution:
         maximise=False,
         y_bounds=(0.0, np.inf),
     )
-    return solve_lp(program, "torque-aware utilisation")
+    return solve(d, program, "torque-aware utilisation")
 
 
 def min_norm_within(d: Design, w_ext: np.ndarray, utilisation: float) -> Solution:
@@ -95,7 +122,7 @@ def min_norm_within(d: Design, w_ext: np.ndarray, utilisation: float) -> Solutio
     G_in, h = d.joint_rows(None, utilisation)
     A, b = d.equalities(w_ext)
     program = QuadraticProgram(np.eye(d.m), np.zeros(d.m), A, b, G_in, h, *d.bounds())
-    return PiqpProblem(program, name="torque-aware forces").solve()
+    return solve(d, program, "torque-aware forces")
 
 
 def within(d: Design, f: np.ndarray, utilisation: float) -> bool:
@@ -123,14 +150,14 @@ def max_margin(d: Design, w_ext: np.ndarray, f_max: float) -> Solution:
         y_bounds=(0.0, np.inf),  # t >= 0: the forces themselves lie in the cones
         f_max=f_max,
     )
-    solution = solve_lp(program, "max-margin forces")
+    solution = solve(d, program, "max-margin forces", e_n)
     if solution.status is not SolverStatus.INFEASIBLE:
         return solution
     utilisation = utilisation_lp(d, w_ext)
     if not utilisation:
         return utilisation
     h = d.joint_h(float(utilisation.x[-1]) + TORQUE_AWARE_SLACK)
-    return solve_lp(dataclasses.replace(program, h=h), "max-margin forces")
+    return solve(d, dataclasses.replace(program, h=h), "max-margin forces", e_n)
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import functools
 import types
@@ -104,6 +105,25 @@ class Capacity:
         }
 
 
+@dataclass(frozen=True)
+class Bracket:
+    """The inner- and outer-polygon answers that bound an exact-cone budget's.
+
+    Attributes:
+        capacity: (inner, outer) capacities [kg or task-wrench scale].
+        objective: (inner, outer) values of the objective: ``||f||`` [N] (min-norm), the
+            largest utilisation (torque-aware), the smallest normal-force slack [N]
+            (max-margin).
+        exact: the exact objective's value.
+        edges: the polygons' edges.
+    """
+
+    capacity: tuple[float, float]
+    objective: tuple[float, float]
+    exact: float
+    edges: int
+
+
 @frozen_dataclass()
 class BudgetContact:
     """One contact of the budget.
@@ -162,6 +182,8 @@ class TorqueBudget:
     min-norm forces (to ``SAME_FORCES_TOLERANCE``); True for ``min_norm``.
     ``contact_poses`` (k, 4, 4) are the world poses ``wMc`` of the contact frames
     at q, homogeneous; ``contacts`` gives each contact's values (built on first read).
+    ``bracket`` (exact cones only, else None) holds the inner- and outer-polygon answers
+    that bound the capacity and the objective's value (:mod:`.bracket`).
     ``passive_internal`` holds the grasp's passive internal forces (those no joint
     produces; a grasp with any is hyperstatic): unless the options allow them, the
     forces and the capacity are orthogonal to them.
@@ -186,6 +208,7 @@ class TorqueBudget:
     same_as_min_norm: bool
     passive_internal: PassiveInternal
     capacity: Capacity
+    bracket: Bracket | None
     timings: Mapping[str, float]
 
     def __post_init__(self) -> None:
@@ -297,5 +320,6 @@ class TorqueBudget:
             "most_loaded_joint": self.most_loaded_joint,
             "margin": self.margin,
             "capacity": self.capacity.to_dict(),
+            "bracket": None if self.bracket is None else dataclasses.asdict(self.bracket),
             "timings_s": dict(self.timings),
         }

@@ -37,6 +37,7 @@ from statics.manipulator.budget.options import BudgetOptions, PassiveForces
 from statics.manipulator.budget.result import BudgetStatus
 from statics.manipulator.passive import PassiveInternal, passive_internal, rotational_coordinates
 from statics.manipulator.torques import ContactFrames
+from statics.model.cones import cone_margin
 from statics.model.contacts import Contact
 from statics.model.grasp import Grasp
 from statics.scratch import thread_data
@@ -183,7 +184,9 @@ def loads(options: BudgetOptions, oRw: np.ndarray, gravity_w: np.ndarray) -> Loa
 class Design:
     """The force problems' data at one configuration.
 
-    ``G`` grasp map, ``H`` design-cone faces (``H f <= 0``), ``T`` torque map,
+    ``G`` grasp map, ``H`` design-cone rows (``H f <= 0``: the polyhedral faces, or
+    the exact cones' linear rows), ``cones`` the exact cones' second-order blocks ``M_i``
+    (``M_i f`` in Q; none for polyhedral cones), ``T`` torque map,
     ``g`` gravity torques, ``limits`` the effort limits, ``normal`` the indices of the
     normal forces in ``f``, ``f_min`` the least normal force [N], ``passive`` the
     grasp's passive internal forces and ``C`` (d, m) the rows of ``C f = 0`` that keep
@@ -199,6 +202,8 @@ class Design:
     f_min: float
     passive: PassiveInternal
     C: np.ndarray
+    grasp: Grasp
+    cones: tuple[np.ndarray, ...] = ()
 
     @property
     def m(self) -> int:
@@ -220,6 +225,17 @@ class Design:
         if y is not None:
             A = np.hstack([A, np.r_[y, np.zeros(len(self.C))][:, None]])
         return A, np.concatenate((-w_fixed, np.zeros(len(self.C))))
+
+    def margins(self, f: np.ndarray) -> np.ndarray:
+        """The normal-force slack [N] of each contact (N, k) in its design cone, for
+        forces ``f`` (N, m): polyhedral ``-max(H_i f_i)`` (every contact with the same
+        number of faces, each with -1 at ``f_n``), or exact."""
+        if not self.cones:
+            return -(f @ self.H.T).reshape(len(f), len(self.normal), -1).max(axis=2)
+        contacts = zip(self.grasp.slices, self.grasp.contacts)
+        return np.stack(
+            [cone_margin(f[:, s], c.model, c.mu, c.gamma) for s, c in contacts], axis=-1
+        )
 
     def bounds(self, f_max: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
         """Bounds on ``f`` (m,): ``f_min <= f_n <= f_max`` on the normal forces."""
@@ -255,9 +271,16 @@ def design(
     normal = np.array([s.start + options.model.normal_index for s in grasp.slices])
     passive = passive_internal(grasp, kin.T, rotational_coordinates(model))
     excluded = options.passive_internal_forces is PassiveForces.EXCLUDE
+    cones: tuple[np.ndarray, ...] = ()
+    if options.cone.polyhedral:
+        H = grasp.face_matrix(options.edges, options.cone)
+    else:
+        nonneg, cones = grasp.exact_cones()
+        H = -nonneg
     return Design(
         G=grasp.grasp_map(),
-        H=grasp.face_matrix(options.edges, options.cone),
+        H=H,
+        cones=cones,
         T=kin.T,
         g=kin.tau_gravity,
         limits=limits,
@@ -265,6 +288,7 @@ def design(
         f_min=options.min_normal_force,
         passive=passive,
         C=passive.constraint if excluded else np.zeros((0, grasp.dim)),
+        grasp=grasp,
     )
 
 
