@@ -99,8 +99,7 @@ def torque_budget(
     clock.lap("forces")
     names = velocity_names(model)
     held_capacity = capacity_at(grasp, design, options, loads, oRw, names)
-    exact = (found, design) if not options.cone.polyhedral else None
-    polygons = exact and bracket(grasp, options, exact, loads, oRw, names)
+    polygons = bracket(grasp, options, (found, design), loads, oRw, names)
     clock.lap("capacity")
     return TorqueBudget(
         status=steps.statuses([found.chosen.status], tau[None], inputs.limits)[0],

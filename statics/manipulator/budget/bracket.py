@@ -45,9 +45,11 @@ def bracket(
     loads: Loads,
     oRw: np.ndarray,
     joint_names: Sequence[str],
-) -> Bracket:
+) -> Bracket | None:
     """The budget's steps with the inner and the outer polygons, beside the exact answer
-    ``exact`` (its forces and design)."""
+    ``exact`` (its forces and design); None when the options' cones are polygons."""
+    if options.cone.polyhedral:
+        return None
     found: list[tuple[float, float]] = []
     for cone in (ConeApproximation.INNER, ConeApproximation.OUTER):
         polygons = options.replace(cone=cone)
