@@ -9,10 +9,12 @@ import numpy as np
 
 
 class ContactKind(enum.Enum):
-    """What touches the object: a fingertip sphere or a flat finger pad."""
+    """What touches the object: a fingertip sphere, a flat finger pad, or a rigid
+    attachment (a payload or tool bolted at the frame: any wrench, no friction)."""
 
     SPHERE = "sphere"
     PAD = "pad"
+    RIGID = "rigid"
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -24,10 +26,11 @@ class Fingertip:
         frame: name of the frame on the finger link that the contact is fixed to.
             SPHERE: the frame sits at the sphere centre. PAD: the frame sits at
             the centre of the pad's contact face, its z axis along the inward
-            normal (the direction the pad pushes), x and y along the face.
+            normal (the direction the pad pushes), x and y along the face. RIGID:
+            the frame is the attachment's (the held payload's frame).
         frame_id: index of ``frame`` in the assembly's model.
         kind: :class:`ContactKind`.
-        radius: sphere radius [m]; 0.0 for a flat pad.
+        radius: sphere radius [m]; 0.0 for a flat pad and a rigid attachment.
         pad_size: PAD only: extent [m] of the contact face along the frame's
             x and y axes; None for a sphere.
         joints: names of the joints that move this finger (root to tip); empty

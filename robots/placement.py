@@ -6,6 +6,9 @@ radius rho (2 tips: midway; 3: their circle; 4 or more: a least-squares fit;
 see :mod:`robots.fitting`). Each contact lies on the object on the line from
 c to p_i, its inward normal pointing from the fingertip to c.
 
+A rigid attachment (a fingertip of kind ``rigid``) holds the object alone: the object
+frame is the attachment's frame (a payload or a tool bolted there, ``attached``).
+
 Finger pads, with or without spheres: the object is a box between two
 opposed faces. The first pad's inward normal n is the box's z axis; every
 pad must push along +n or -n (within :data:`PAD_ALIGNMENT`), the pads on each
@@ -137,8 +140,8 @@ def place_object(
         ShapeError, NonFiniteError: bad ``q``.
         UnknownNameError: a fingertip name is not the assembly's.
         InvalidValueError: the robot has no fingertips, a repeated fingertip, fewer than
-            2 fingertips, or
-            no sensible object (degenerate or open hand: see the module docstring).
+            2 fingertips (other than one rigid attachment), a rigid attachment with
+            others, or no sensible object (degenerate or open hand: see the module docstring).
     """
     check_robot("assembly", assembly)
     q = as_array("q", q, (assembly.model.nq,))
@@ -161,13 +164,20 @@ def place_object(
     for name in names:
         if name not in by_name:
             raise UnknownNameError("fingertip", name, list(by_name))
-    if len(names) < 2:
-        raise InvalidValueError("number of fingertips", len(names), "at least 2")
     tips = [by_name[name] for name in names]
+    attached = [tip.name for tip in tips if tip.kind is ContactKind.RIGID]
+    if attached and len(tips) > 1:
+        raise InvalidValueError(
+            "fingertips", names, f"a rigid attachment ({attached[0]!r}) alone, or no rigid one"
+        )
+    if not attached and len(names) < 2:
+        raise InvalidValueError("number of fingertips", len(names), "at least 2")
     data = thread_data(assembly.model)
     pin.framesForwardKinematics(assembly.model, data, q)
     oMf = data.oMf
     wMf = np.array([oMf[tip.frame_id].homogeneous for tip in tips])
+    if attached:
+        return place_attached(tips[0], wMf[0])
     if all(tip.kind is ContactKind.SPHERE for tip in tips):
         return place_sphere(tips, wMf)
     return place_box(tips, wMf)
@@ -207,6 +217,19 @@ def placed_contacts(
             )
             for tip, p, n, fR, fp, oR, op in zip(tips, wpc, wRc[:, :, 2], fRc, fpc, oRc, opc)
         ]
+    )
+
+
+def place_attached(tip: Fingertip, wMf: np.ndarray) -> ObjectPlacement:
+    """The payload bolted at a rigid attachment's frame (pose ``wMf`` (4, 4)): the object
+    frame is that frame, its one contact the frame itself (``fMc`` the identity)."""
+    wRc, wpc = wMf[None, :3, :3].copy(), wMf[None, :3, 3].copy()
+    contacts = placed_contacts([tip], wMf[None], wRc, wpc, np.eye(3)[None], np.zeros((1, 3)))
+    return ObjectPlacement(
+        wMo=ValidPose(wMf[:3, :3], wMf[:3, 3]),
+        contacts=contacts,
+        description=f"payload at {tip.frame}",
+        attached=True,
     )
 
 

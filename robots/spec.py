@@ -64,6 +64,15 @@ from statics.validation import JOINT_LIMIT_TOLERANCE, read_only
 
 #: Where the built-in specs live (package data).
 SPECS_DIR = Path(__file__).parent / "specs"
+#: The fingertip keys that only some kinds take.
+TIP_ONLY = {
+    "radius": ("sphere",),
+    "size": ("pad",),
+    "normal": ("pad", "rigid"),
+    "x_axis": ("pad", "rigid"),
+    "joints": ("sphere", "pad"),
+    "closing": ("sphere", "pad"),
+}
 #: Allowed values of a limit group's ``source``.
 LIMIT_SOURCES = ("datasheet", "urdf", "user")
 #: Prefix of ``limits_source`` for joints whose limit no spec group gives.
@@ -271,16 +280,21 @@ def parse_tip(tip: Table) -> TipSpec:
     if not name:
         raise tip.error("name", "empty", "a non-empty string")
     frame = tip.text("frame", "a frame (link or joint) of the model")
-    kind_name = tip.text("kind", "'sphere' or 'pad'")
-    if kind_name not in ("sphere", "pad"):
-        raise tip.error("kind", repr(kind_name), "'sphere' or 'pad'")
+    kinds = "'sphere', 'pad' or 'rigid'"
+    kind_name = tip.text("kind", kinds)
+    if kind_name not in ("sphere", "pad", "rigid"):
+        raise tip.error("kind", repr(kind_name), kinds)
     kind = ContactKind(kind_name)
     xyz = tip.vector("xyz", 3, default=(0.0, 0.0, 0.0))
     rotation, radius, pad_size = np.eye(3), None, None
-    for key in ("radius",) if kind is ContactKind.PAD else ("normal", "x_axis", "size"):
-        if key in tip.data:
-            only = "'sphere'" if kind is ContactKind.PAD else "'pad'"
-            raise tip.error(key, f"given for a {kind_name}", f"only for kind = {only}")
+    for key, only in TIP_ONLY.items():
+        if key in tip.data and kind_name not in only:
+            allowed = " or ".join(repr(k) for k in only)
+            raise tip.error(key, f"given for a {kind_name}", f"only for kind = {allowed}")
+    if kind is ContactKind.RIGID and "x_axis" in tip.data and "normal" not in tip.data:
+        raise tip.error("x_axis", "given without 'normal'", "both, or neither (the frame's axes)")
+    if kind is ContactKind.RIGID and "normal" in tip.data:
+        rotation = contact_rotation(tip, tip.vector("normal", 3, unit="any unit"))
     if kind is ContactKind.PAD:
         rotation = contact_rotation(tip, tip.vector("normal", 3, unit="any unit"))
         size = tip.vector("size", 2)
@@ -562,7 +576,8 @@ def fingertip(models: Models, tip: TipSpec, used: dict[int, int], index: int) ->
     radius = 0.0
     if tip.kind is ContactKind.SPHERE:
         radius = tip.radius if tip.radius is not None else collision_radius(models, tip, fid)
-    if tip.kind is ContactKind.PAD or np.any(tip.xyz != 0.0):
+    turned = np.any(tip.rotation != np.eye(3))
+    if tip.kind is ContactKind.PAD or np.any(tip.xyz != 0.0) or turned:
         contact_name = f"{tip.name}_{tip.kind.value}"
         if model.existFrame(contact_name):
             raise tip.table.error(

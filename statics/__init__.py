@@ -78,6 +78,14 @@ from statics.manipulator.budget import (
 )
 from statics.manipulator.sweep import Sweep, SweepPoint, sweep
 from statics.manipulator.torques import JointTorques, contact_jacobians, joint_torques, torque_map
+from statics.manipulator.wrench_capacity import (
+    Margin,
+    Polytope,
+    Support,
+    WrenchCapacity,
+    WrenchStatus,
+    wrench_capacity,
+)
 from statics.model.cones import (
     DEFAULT_EDGES,
     ConeApproximation,
@@ -140,6 +148,7 @@ __all__ = [
     "InvalidRotationError",
     "InvalidValueError",
     "JointTorques",
+    "Margin",
     "MeshError",
     "MissingDependencyError",
     "NoSolutionError",
@@ -147,6 +156,7 @@ __all__ = [
     "Objective",
     "PathError",
     "PolyhedralCone",
+    "Polytope",
     "Proximity",
     "Quality",
     "QualityStatus",
@@ -160,6 +170,7 @@ __all__ = [
     "SolverStatus",
     "SpecError",
     "StaticsError",
+    "Support",
     "Sweep",
     "SweepPoint",
     "TaskWrenchScale",
@@ -167,7 +178,9 @@ __all__ = [
     "TwoFingerClosure",
     "TwoFingerSense",
     "UnknownNameError",
+    "WrenchCapacity",
     "WrenchNorm",
+    "WrenchStatus",
     "characteristic_length",
     "cone_margin",
     "contact_forces",
@@ -205,6 +218,7 @@ __all__ = [
     "vee",
     "wrench_adjoint",
     "wrench_adjoints",
+    "wrench_capacity",
     "wrench_closure",
     "wrench_space_volume",
 ]

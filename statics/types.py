@@ -43,15 +43,24 @@ class FingerContact:
 class HeldObject:
     """An object at ``wMo`` (origin at its centre of mass) and the contacts on it.
 
-    ``description`` says what the object is (e.g. ``"sphere r = 42.0 mm"``).
+    ``description`` says what the object is (e.g. ``"sphere r = 42.0 mm"``);
+    ``attached``: the object is bolted to the robot at its one contact (a payload or a
+    tool: ``ContactModel.RIGID``, any wrench, no friction cone), not held by friction.
     """
 
     wMo: PoseField = PoseField()
     contacts: tuple[FingerContact, ...]
     description: str = ""
+    attached: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "contacts", tuple(self.contacts))
+        if not isinstance(self.attached, bool):
+            raise InvalidValueError("attached", self.attached, "True or False")
+        if self.attached and len(self.contacts) != 1:
+            raise InvalidValueError(
+                "contacts of an attached object", len(self.contacts), "exactly one contact"
+            )
 
 
 class FingertipLike(Protocol):

@@ -54,7 +54,7 @@ def test_inner_inside_exact_inside_outer(model, edges, rng):
     assert np.all(exact_margin <= outer.margin(f_exact) + 1e-12)
 
 
-@pytest.mark.parametrize("model", list(ContactModel))
+@pytest.mark.parametrize("model", [m for m in ContactModel if m.has_cone])
 @pytest.mark.parametrize("approximation", ["inner", "outer"])
 def test_face_and_span_forms_describe_the_same_cone(model, approximation, rng):
     cone = polyhedral_cone(model, MU, GAMMA, 6, approximation)

@@ -317,8 +317,19 @@ class ContactForcesBatch:
 
 def _margin(H_f: np.ndarray) -> float:
     """The smallest polyhedral margin ``-max(H f)`` [N] (read at ``argmax``, which costs
-    less than ``max``)."""
-    return -H_f.item(H_f.argmax())
+    less than ``max``); inf without faces (rigid attachments)."""
+    return -H_f.item(H_f.argmax()) if H_f.size else np.inf
+
+
+def _coned(grasp: Grasp) -> np.ndarray:
+    """Which contacts have a friction cone (k,) bool (not the rigid attachments)."""
+    return np.array([c.model.has_cone for c in grasp.contacts])
+
+
+def _bounded_normals(grasp: Grasp) -> list[int]:
+    """The entries of ``f`` that are normal forces of contacts with a cone (bounded)."""
+    contacts = zip(grasp.slices, grasp.contacts)
+    return [s.start + c.model.normal_index for s, c in contacts if c.model.has_cone]
 
 
 def _cone_constraints(
@@ -470,29 +481,13 @@ class ContactForceSolver:
         C = np.zeros((0, m)) if internal_constraint is None else internal_constraint
         self.internal_constraint = read_only(as_array("internal_constraint", C, (None, m)))
         self._internal = np.zeros(len(self.internal_constraint))  # its right-hand side
-        normal = [s.start + c.model.normal_index for s, c in zip(grasp.slices, grasp.contacts)]
+        normal = _bounded_normals(grasp)
         x_lower, x_upper = np.full(m, -np.inf), np.full(m, np.inf)
-        x_lower[normal], x_upper[normal] = self.normal_bounds[:, 0], self.normal_bounds[:, 1]
-
-        equalities = np.vstack([rows[:, None] * self._G, self.internal_constraint])
-        G_in, self._cones = self._cone_rows, self._second_order
-        if self.objective is Objective.MIN_NORM:
-            P, c = np.eye(m) if weights is None else np.diag(_weights(weights, m)), np.zeros(m)
-            A = equalities
-        else:
-            if weights is not None:
-                raise InvalidValueError("weights", weights, "None for 'max_margin'")
-            if not np.all(np.isfinite(self.normal_bounds[:, 1])):
-                raise InvalidValueError(
-                    "max_normal_force", max_normal_force, "a finite bound [N] for 'max_margin'"
-                )
-            P, c = np.zeros((m + 1, m + 1)), np.r_[np.zeros(m), -1.0]
-            A = np.hstack([equalities, np.zeros((len(equalities), 1))])
-            G_in, self._cones = _shifted(G_in, self._cones, normal)  # (f - t e_n) in the cones
-            x_lower, x_upper = np.r_[x_lower, -np.inf], np.r_[x_upper, np.inf]
+        x_lower[normal], x_upper[normal] = self.normal_bounds[_coned(grasp)].T
+        self._program, self._cones, (x_lower, x_upper) = self._main_program(
+            rows, weights, max_normal_force, normal, (x_lower, x_upper)
+        )
         self.sparse = self.solver is QpSolver.PIQP and m > SPARSE_ABOVE_DIM
-        h = np.zeros(G_in.shape[0])
-        self._program = QuadraticProgram(P, c, A, np.zeros(len(A)), G_in, h, x_lower, x_upper)
         self._problem = self._qp(self._program, "contact forces", self._cones)
         self._x_bounds = (x_lower[:m], x_upper[:m])
         # Each wrench is solved for the forces over a load scale s (``_scale``), so that
@@ -507,6 +502,38 @@ class ContactForceSolver:
         self._GH = np.vstack([self._G, self._cone_rows])  # residual and rows in one product
         self._dim, self._max_margin = m, self.objective is Objective.MAX_MARGIN
         self._cache: ActiveSetCache | None = None
+
+    def _main_program(
+        self,
+        rows: np.ndarray,
+        weights: npt.ArrayLike | None,
+        max_normal_force: float | None,
+        normal: list[int],
+        bounds: tuple[np.ndarray, np.ndarray],
+    ) -> tuple[QuadraticProgram, tuple[np.ndarray, ...], tuple[np.ndarray, np.ndarray]]:
+        """The main QP over ``f`` (min-norm: ``min f^T W f``) or ``(f, t)`` (max-margin:
+        ``max t``, each ``f_i - t e_n`` in its cone), with its second-order cones and its
+        variable bounds."""
+        m, (x_lower, x_upper) = self.grasp.dim, bounds
+        equalities = np.vstack([rows[:, None] * self._G, self.internal_constraint])
+        G_in, cones = self._cone_rows, self._second_order
+        if self.objective is Objective.MIN_NORM:
+            P, c = np.eye(m) if weights is None else np.diag(_weights(weights, m)), np.zeros(m)
+            A = equalities
+        else:
+            if weights is not None:
+                raise InvalidValueError("weights", weights, "None for 'max_margin'")
+            if not np.all(np.isfinite(self.normal_bounds[:, 1])):
+                raise InvalidValueError(
+                    "max_normal_force", max_normal_force, "a finite bound [N] for 'max_margin'"
+                )
+            P, c = np.zeros((m + 1, m + 1)), np.r_[np.zeros(m), -1.0]
+            A = np.hstack([equalities, np.zeros((len(equalities), 1))])
+            G_in, cones = _shifted(G_in, cones, normal)  # (f - t e_n) in the cones
+            x_lower, x_upper = np.r_[x_lower, -np.inf], np.r_[x_upper, np.inf]
+        h = np.zeros(G_in.shape[0])
+        program = QuadraticProgram(P, c, A, np.zeros(len(A)), G_in, h, x_lower, x_upper)
+        return program, cones, (x_lower, x_upper)
 
     @property
     def kept_active_sets(self) -> int:

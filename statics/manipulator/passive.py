@@ -40,7 +40,7 @@ NAMED_FRACTION = 0.5
 INVOLVED_FRACTION = 1e-6
 
 #: The kind of a contact force component, by the row of the wrench it makes ``[f; tau]``.
-_KIND = {0: "tangential", 1: "tangential", 2: "normal", 5: "torsion"}
+_KIND = {0: "tangential", 1: "tangential", 2: "normal", 3: "moment", 4: "moment", 5: "torsion"}
 
 _ROTATIONAL: weakref.WeakKeyDictionary[pin.Model, np.ndarray] = weakref.WeakKeyDictionary()
 
@@ -159,7 +159,7 @@ def passive_internal(grasp: Grasp, T: np.ndarray, rotational: np.ndarray) -> Pas
         wrench_rows = np.flatnonzero(c.basis.any(axis=1))  # the wrench row of each component
         kinds += [_KIND[int(row)] for row in wrench_rows]
         contact += [i] * len(wrench_rows)
-    D = np.array([L if kind == "torsion" else 1.0 for kind in kinds])
+    D = np.array([L if kind in ("torsion", "moment") else 1.0 for kind in kinds])
     rows = np.r_[np.ones(3), np.full(3, 1.0 / L), np.where(rotational, 1.0 / L, 1.0)]
     M = rows[:, None] * np.vstack([grasp.grasp_map(), T]) * D
     _, s, Vt, info = scipy.linalg.lapack.dgesdd(M, full_matrices=1)

@@ -187,7 +187,8 @@ class Sweep:
         """The object and contacts at configuration i (``torque_budget``'s ``held``)."""
         if self.placements is not None:
             return self.placements[i]
-        return HeldObject(self[i].wMo, self.first_held.contacts, self.first_held.description)
+        first = self.first_held
+        return HeldObject(self[i].wMo, first.contacts, first.description, first.attached)
 
     @property
     def ok(self) -> np.ndarray:

@@ -115,6 +115,8 @@ def exact_cone(model: ContactModel, mu: float, gamma: float) -> ExactCone:
     second: list[np.ndarray] = []
     if model is ContactModel.FRICTIONLESS:
         nonneg = [[1.0]]
+    elif model is ContactModel.RIGID:
+        pass  # any wrench
     elif model is ContactModel.SOFT_FINGER_ELLIPTIC:
         second = [_elliptic_rows(mu, gamma)]
     else:
@@ -168,7 +170,7 @@ def _ratio(numerator: np.ndarray, coefficient: float) -> np.ndarray:
 def friction_loads(f: np.ndarray, model: ContactModel, mu: float, gamma: float) -> np.ndarray:
     """The normal force [N] the friction components of forces ``f`` (..., d) need (the
     module's ``load(f)``), for checked ``mu`` and ``gamma``."""
-    if model is ContactModel.FRICTIONLESS:
+    if model in (ContactModel.FRICTIONLESS, ContactModel.RIGID):
         return np.zeros(f.shape[:-1])
     load = _ratio(np.hypot(f[..., 0], f[..., 1]), mu)
     if model is ContactModel.SOFT_FINGER:
@@ -185,6 +187,8 @@ def cone_margin(
     model = ContactModel.parse(model)
     f = _forces(f, model)
     mu, gamma = check_friction(model, mu, gamma)
+    if not model.has_cone:  # a rigid attachment never slips
+        return np.full(f.shape[:-1], np.inf)
     return f[..., model.normal_index] - friction_loads(f, model, mu, gamma)
 
 
@@ -364,6 +368,8 @@ def _build_cone(
     ratio = np.cos(np.pi / n)
     if model is ContactModel.FRICTIONLESS:
         span, faces, ratio = np.ones((1, 1)), -np.ones((1, 1)), 1.0
+    elif model is ContactModel.RIGID:  # every wrench: +-e_i, no face
+        span, faces, ratio = np.hstack([np.eye(6), -np.eye(6)]), np.zeros((0, 6)), 1.0
     elif model is ContactModel.SOFT_FINGER_ELLIPTIC:
         span, faces, ratio = _elliptic_cone(mu, gamma, n, approximation)
     else:

@@ -53,11 +53,18 @@ class ContactModel(Choice):
     POINT = "point"
     SOFT_FINGER = "soft"
     SOFT_FINGER_ELLIPTIC = "soft_elliptic"
+    RIGID = "rigid"  # a bolted attachment: any 6-D wrench, no friction cone
 
     @property
     def has_torsion(self) -> bool:
-        """Whether ``f`` carries a torsion ``m_z`` (the soft-finger models)."""
-        return 5 in _BASIS_COLUMNS[self]
+        """Whether ``f`` carries a torsion ``m_z`` limited by torsional friction (the
+        soft-finger models)."""
+        return self in (ContactModel.SOFT_FINGER, ContactModel.SOFT_FINGER_ELLIPTIC)
+
+    @property
+    def has_cone(self) -> bool:
+        """Whether the contact's force is limited by a friction cone (not ``rigid``)."""
+        return self is not ContactModel.RIGID
 
     @property
     def dim(self) -> int:
@@ -80,6 +87,7 @@ _BASIS_COLUMNS = {
     ContactModel.POINT: [0, 1, 2],
     ContactModel.SOFT_FINGER: [0, 1, 2, 5],
     ContactModel.SOFT_FINGER_ELLIPTIC: [0, 1, 2, 5],
+    ContactModel.RIGID: [0, 1, 2, 3, 4, 5],
 }
 
 
@@ -107,6 +115,8 @@ def check_friction(model: ContactModel, mu: float, gamma: float) -> tuple[float,
     for name, value in (("mu", mu), ("gamma", gamma)):
         if value != 0.0 and not MIN_FRICTION_COEFFICIENT <= value <= MAX_FRICTION_COEFFICIENT:
             raise InvalidValueError(name, value, f"{span} (cone faces hold 1 / {name})")
+    if model is ContactModel.RIGID:
+        return mu, gamma  # no cone: the coefficients are not used
     if model is not ContactModel.FRICTIONLESS and mu == 0.0:
         raise InvalidValueError("mu", mu, f"mu > 0 for {model.value!r}; use 'frictionless'")
     if model.has_torsion and gamma == 0.0:

@@ -59,6 +59,7 @@ from statics.analysis.quality.search import (
     SearchStatus,
     SupportOracle,
     complete_vertices,
+    hull_search,
     inradius_search,
     simplex_directions,
 )
@@ -92,6 +93,7 @@ __all__ = [
     "evaluate_grasps",
     "evaluate_grasps_chunked",
     "ferrari_canny",
+    "hull_search",
     "inradius_search",
     "isotropy",
     "l1_epsilons",

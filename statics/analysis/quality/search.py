@@ -22,12 +22,14 @@ normal u_f and offset o_f (``u_f . x <= o_f`` on conv(S)), bounds r:
 - from below, ``lower = min_f o_f``: when it is >= 0 the origin is inside conv(S), whose
   inradius it is, and ``h_S <= h`` gives ``lower <= r`` (while it is negative it bounds
   nothing, and the result says -inf);
-- from above, ``upper = min_f h(u_f)``: r is a minimum over all unit directions.
+- from above, ``upper = min h(u_f)`` over the facets asked so far: r is a minimum over
+  all unit directions.
 
-Each step adds the support points of P along the normals of the ``batch`` facets
-closest to the origin (those the support point lies beyond); the search stops when
-the bounds meet (within ``MEET_TOLERANCE * max(1, max |S|)``), which makes lower and
-upper both r to that tolerance, or as soon as ``upper <= interior_tolerance``, which
+Each step asks the oracle along the normals of the ``batch`` facets closest to the
+origin (the only ones that can hold the minimum offset up) and adds the support points
+that lie beyond their facets; the search stops when the bounds meet (within
+``tolerance * max(1, max |S|)``, :data:`MEET_TOLERANCE` by default), which makes lower
+and upper both r to that tolerance, or as soon as ``upper <= interior_tolerance``, which
 proves the origin is not strictly inside P (to that tolerance) without finding the
 exact negative r. Every step adds a vertex of P, so on a polytope the search ends
 after at most vert(P) steps, and it never needs the whole of P: for a Minkowski sum
@@ -258,7 +260,7 @@ class InradiusSearch:
         lower: ``lower <= r``: the smallest facet offset of the hull of the points found
             when the origin is inside it, else -inf.
         upper: ``r <= upper = h(weakest)``, the smallest support height along the facet
-            normals (FLAT: along the normals of the set's affine hull); +inf if unknown.
+            normals asked (FLAT: along the normals of the set's affine hull); +inf if unknown.
         weakest: the unit direction (d,) along which the set reaches only ``upper``
             (read-only; NaN if unknown).
         status: how the search ended; ``CONVERGED``: ``upper - lower`` within the
@@ -285,6 +287,7 @@ def inradius_search(
     *,
     batch: int = EPA_BATCH,
     interior_tolerance: float = EPSILON_TOLERANCE,
+    tolerance: float = MEET_TOLERANCE,
 ) -> InradiusSearch:
     """Bounds on the inradius ``r = min_{|u| = 1} h(u)`` about the origin of the convex set
     P in R^d of ``oracle``, by the expanding-polytope search (module docstring).
@@ -297,6 +300,9 @@ def inradius_search(
         batch: support points are added along the normals of this many closest facets
             per step.
         interior_tolerance: the search stops once ``upper`` is at or below this.
+        tolerance: the bounds have met within this times ``max(1, max |S|)``; a support
+            point must lie this far beyond a facet to be added (an oracle whose heights
+            are a solver's, accurate to its tolerance, needs more than the default).
 
     Returns:
         An :class:`InradiusSearch`; a flat set or a qhull failure is a status, not an
@@ -310,12 +316,13 @@ def inradius_search(
         raise ShapeError("vertices", S.shape, "(m, d) points of the set, m >= 1, d >= 2")
     batch = as_int("batch", batch, 1)
     interior_tolerance = as_real("interior_tolerance", interior_tolerance)
+    tolerance = as_real("tolerance", tolerance)
     S, normals = complete_vertices(oracle, S)
     if len(normals):
         return _flat(oracle, S, normals)
     try:
         hull = GrowingHull(S)
-        return _expand(oracle, hull, batch, interior_tolerance)
+        return _expand(oracle, hull, batch, interior_tolerance, tolerance)
     except QhullError as error:
         weakest = np.full(S.shape[1], np.nan)
         freeze(weakest)
@@ -337,7 +344,11 @@ def _flat(oracle: SupportOracle, S: np.ndarray, normals: np.ndarray) -> Inradius
 
 
 def _expand(
-    oracle: SupportOracle, hull: GrowingHull, batch: int, interior_tolerance: float
+    oracle: SupportOracle,
+    hull: GrowingHull,
+    batch: int,
+    interior_tolerance: float,
+    meet_tolerance: float,
 ) -> InradiusSearch:
     """The EPA steps from ``hull`` (affine hull R^d) until the bounds meet, ``upper <=
     interior_tolerance``, or no new support point is found.
@@ -345,19 +356,20 @@ def _expand(
     Raises:
         QhullError: qhull failed on the points found.
     """
-    tolerance = MEET_TOLERANCE * max(1.0, np.abs(hull.points).max())
+    tolerance = meet_tolerance * max(1.0, np.abs(hull.points).max())
+    upper, weakest = np.inf, np.full(hull.points.shape[1], np.nan)
     while True:
         normals, offsets = hull.equations[:, :-1], -hull.equations[:, -1]
-        heights, keys = oracle.support(normals)
-        weakest = int(heights.argmin())
-        lower, upper = float(offsets.min()), float(heights[weakest])
+        count = min(batch, len(offsets))
+        closest = np.argpartition(offsets, count - 1)[:count]
+        heights, keys = oracle.support(normals[closest])
+        if heights.min() < upper:
+            upper, weakest = float(heights.min()), normals[closest[heights.argmin()]]
+        lower = float(offsets.min())
         met = upper - lower <= tolerance
         if upper <= interior_tolerance or met:
             break
-        count = min(batch, len(offsets))
-        closest = np.argpartition(offsets, count - 1)[:count]
-        closest = closest[heights[closest] - offsets[closest] > tolerance]
-        new = oracle.new_points(keys[closest])
+        new = oracle.new_points(keys[heights - offsets[closest] > tolerance])
         if len(new) == 0:
             break
         hull.add(new)
@@ -365,7 +377,7 @@ def _expand(
         status = SearchStatus.NOT_INTERIOR  # met below zero: upper is within round-off of 0
     else:
         status = SearchStatus.CONVERGED if met else SearchStatus.STALLED
-    direction = normals[weakest].copy()
+    direction = weakest.copy()
     freeze(direction)
     return InradiusSearch(
         lower if lower >= 0.0 else -np.inf,
@@ -376,3 +388,39 @@ def _expand(
         len(hull.points),
         merged=not hull.incremental,
     )
+
+
+def hull_search(
+    oracle: SupportOracle, vertices: npt.ArrayLike, *, tolerance: float = MEET_TOLERANCE
+) -> np.ndarray:
+    """The points of the oracle's polytope P whose hull is P itself: the expanding search
+    of :func:`inradius_search` run until no facet of the hull has a support point beyond
+    it (more than ``tolerance * max(1, max |S|)``), every facet then one of P's. Each step
+    queries the normals of every facet (an oracle should answer a direction it was asked
+    before without solving again) and adds at least one vertex of P, so that it ends
+    after at most vert(P) steps.
+
+    Returns:
+        The points (n, d) found (P's vertices among them); fewer than d + 1 affinely
+        independent ones when P is flat.
+
+    Raises:
+        ShapeError: ``vertices`` not (m, d) with m >= 1 and d >= 2.
+        QhullError: qhull failed on the points found.
+    """
+    S = as_array("vertices", vertices, (None, None))
+    if S.shape[0] < 1 or S.shape[1] < 2:
+        raise ShapeError("vertices", S.shape, "(m, d) points of the set, m >= 1, d >= 2")
+    S, normals = complete_vertices(oracle, S)
+    if len(normals):
+        return S
+    hull = GrowingHull(S)
+    bound = tolerance * max(1.0, np.abs(S).max())
+    while True:
+        equations = hull.equations
+        heights, keys = oracle.support(equations[:, :-1])
+        beyond = heights + equations[:, -1] > bound
+        new = oracle.new_points(keys[beyond]) if beyond.any() else S[:0]
+        if not len(new):
+            return hull.points
+        hull.add(new)

@@ -82,39 +82,29 @@ def torque_budget(
     """
     clock = steps.Clock()
     options = BudgetOptions.of(options, **overrides)
-    inputs = steps.check_inputs(robot, q, held, options)
-    clock.lap("inputs")
-    held = steps.place(robot, inputs)
-    clock.lap("placement")
-    model = robot.model
-    kin = steps.kinematics(model, steps.contact_frames(model, held, options), inputs.q)
-    clock.lap("kinematics")
-    wMo, oRw = held.wMo, held.wMo.rotation.T
-    grasp = steps.design_grasp(options, wMo, [c.name for c in held.contacts], kin.wMcs)
-    loads = steps.loads(options, oRw, model.gravity.linear)
-    design = steps.design(grasp, options, kin, inputs.limits, model)
-    clock.lap("grasp")
+    at = steps.setup(robot, q, held, options, clock)
+    kin, grasp, loads, design = at.kin, at.grasp, at.loads, at.design
     found = forces(grasp, design, loads.w_ext, options)
     tau = kin.tau_gravity + kin.T @ found.chosen.forces
     clock.lap("forces")
-    names = velocity_names(model)
-    held_capacity = capacity_at(grasp, design, options, loads, oRw, names)
-    polygons = bracket(grasp, options, (found, design), loads, oRw, names)
+    names = velocity_names(robot.model)
+    held_capacity = capacity_at(grasp, design, options, loads, at.oRw, names)
+    polygons = bracket(grasp, options, (found, design), loads, at.oRw, names)
     clock.lap("capacity")
     return TorqueBudget(
-        status=steps.statuses([found.chosen.status], tau[None], inputs.limits)[0],
+        status=steps.statuses([found.chosen.status], tau[None], at.inputs.limits)[0],
         robot=robot.name,
-        q=inputs.q,
+        q=at.inputs.q,
         joint_names=names,
         tau_gravity=kin.tau_gravity,
         tau_grasp=tau - kin.tau_gravity,
         tau=tau,
-        limits=inputs.limits,
-        limits_source=inputs.sources,
+        limits=at.inputs.limits,
+        limits_source=at.inputs.sources,
         contact_poses=np.array([wMc.homogeneous for wMc in kin.wMcs]),
         forces=found.chosen,
         w_ext=loads.w_ext,
-        held=held,
+        held=at.held,
         options=options,
         same_as_min_norm=found.same_as_min_norm,
         passive_internal=design.passive,

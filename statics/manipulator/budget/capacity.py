@@ -59,11 +59,15 @@ def capacity_lps(
     return LpBatch(c, A, np.hstack([-w_fixed, np.zeros((N, p))]), C, h)
 
 
-def solve_capacity(lps: LpBatch, vertices: VertexCache) -> tuple[list[CapacityStatus], np.ndarray]:
-    """Status (BOUNDED, NONE or SOLVER_FAILED) and optimum ``x = (f, y)`` (N, m + 1) of
-    each capacity LP: the unique optimum certified by an active set of ``vertices``, or
-    else PIQP's (replaced by its exact vertex when its own active set certifies it, which
-    ``vertices`` then keeps; :mod:`statics.solvers.vertex`)."""
+def solve_capacity(
+    lps: LpBatch, vertices: VertexCache | None
+) -> tuple[list[CapacityStatus], np.ndarray]:
+    """Status (BOUNDED, NONE or SOLVER_FAILED) and optimum ``x`` (N, n) of each LP
+    (``x = (f, y)`` for the capacity's): the unique optimum certified by an active set of
+    ``vertices``, or else PIQP's (replaced by its exact vertex when its own active set
+    certifies it, which ``vertices`` then keeps; :mod:`statics.solvers.vertex`). With
+    ``vertices`` None every LP goes to PIQP and its answer stays (for LPs whose optima
+    rarely recur, which pay more for the certificates than for the solves)."""
     statuses = [CapacityStatus.BOUNDED] * len(lps)
     n = len(lps.c)
     free = np.full(n, np.inf)
@@ -83,7 +87,13 @@ def solve_capacity(lps: LpBatch, vertices: VertexCache) -> tuple[list[CapacitySt
             return solution.x, solution.z
         return None
 
-    certified, X = vertices.solve(lps, solve_one)
+    if vertices is None:
+        X = np.zeros((len(lps), n))
+        for i in range(len(lps)):
+            solve_one(i)
+        certified = np.zeros(len(lps), dtype=bool)
+    else:
+        certified, X = vertices.solve(lps, solve_one)
     for i, x in found.items():
         if not certified[i]:
             X[i] = x
@@ -125,7 +135,7 @@ def capacities(
     g: np.ndarray,
     direction: np.ndarray,
     w_fixed: np.ndarray,
-    vertices: VertexCache,
+    vertices: VertexCache | None,
 ) -> Capacities:
     """Largest ``y`` with ``G f + y direction = -w_fixed`` within the design cones, the
     minimum normal force and every limit (the forces free), at N configurations of one

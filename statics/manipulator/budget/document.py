@@ -34,6 +34,7 @@ def inputs_document(
         "q": q.tolist(),
         "object": {
             "description": held.description,
+            "attached": held.attached,
             "wMo": held.wMo.homogeneous.tolist(),
             "contacts": [
                 {
@@ -81,7 +82,12 @@ def read_inputs(inputs: Mapping[str, Any]) -> BudgetInputs:
         )
         for i, c in enumerate(obj.get("contacts", ()))
     )
-    held = HeldObject(_pose("object.wMo", obj["wMo"]), contacts, obj.get("description", ""))
+    held = HeldObject(
+        _pose("object.wMo", obj["wMo"]),
+        contacts,
+        obj.get("description", ""),
+        obj.get("attached", False),
+    )
     robot = check_instance("inputs['robot']", inputs["robot"], str, "a robot name")
     q = read_only(as_array("inputs['q']", inputs["q"], (None,)))
     return BudgetInputs(robot, q, held, BudgetOptions.from_dict(inputs))

@@ -38,7 +38,7 @@ from statics.manipulator.budget.result import BudgetStatus
 from statics.manipulator.passive import PassiveInternal, passive_internal, rotational_coordinates
 from statics.manipulator.torques import ContactFrames
 from statics.model.cones import cone_margin
-from statics.model.contacts import Contact
+from statics.model.contacts import Contact, ContactModel
 from statics.model.grasp import Grasp
 from statics.scratch import thread_data
 from statics.types import HeldObject, Robot
@@ -230,8 +230,11 @@ class Design:
         """The normal-force slack [N] of each contact (N, k) in its design cone, for
         forces ``f`` (N, m): polyhedral ``-max(H_i f_i)`` (every contact with the same
         number of faces, each with -1 at ``f_n``), or exact."""
+        k = len(self.grasp)
+        if not self.grasp.contacts[0].model.has_cone:  # rigid attachments never slip
+            return np.full((len(f), k), np.inf)
         if not self.cones:
-            return -(f @ self.H.T).reshape(len(f), len(self.normal), -1).max(axis=2)
+            return -(f @ self.H.T).reshape(len(f), k, -1).max(axis=2)
         contacts = zip(self.grasp.slices, self.grasp.contacts)
         return np.stack(
             [cone_margin(f[:, s], c.model, c.mu, c.gamma) for s, c in contacts], axis=-1
@@ -268,7 +271,8 @@ def design(
     grasp: Grasp, options: BudgetOptions, kin: Kinematics, limits: np.ndarray, model: pin.Model
 ) -> Design:
     """The force problems' data of ``grasp`` at the configuration of ``kin`` on ``model``."""
-    normal = np.array([s.start + options.model.normal_index for s in grasp.slices])
+    cone = options.model.has_cone  # a rigid attachment: no normal force to bound
+    normal = np.array([s.start + options.model.normal_index for s in grasp.slices if cone], int)
     passive = passive_internal(grasp, kin.T, rotational_coordinates(model))
     excluded = options.passive_internal_forces is PassiveForces.EXCLUDE
     cones: tuple[np.ndarray, ...] = ()
@@ -308,6 +312,51 @@ def statuses(
         else BudgetStatus.OK
         for f, o in zip(forces, over)
     ]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Steps 1 to 4 at one configuration: the checked inputs, the object, the kinematics,
+    the grasp (object frame, design friction), the loads and the force problems' data;
+    ``oRw`` the world axes in the object's."""
+
+    inputs: Inputs
+    held: HeldObject
+    kin: Kinematics
+    grasp: Grasp
+    loads: Loads
+    design: Design
+    oRw: np.ndarray
+
+
+def setup(
+    robot: Robot, q: npt.ArrayLike, held: HeldObject | None, options: BudgetOptions, clock: Clock
+) -> Setup:
+    """Steps 1 to 4 (module docstring), each timed by ``clock``.
+
+    Raises:
+        InvalidValueError: (:func:`check_inputs`); an attached object (a rigid attachment)
+            with a friction contact model.
+    """
+    inputs = check_inputs(robot, q, held, options)
+    clock.lap("inputs")
+    held = place(robot, inputs)
+    if held.attached and options.model is not ContactModel.RIGID:
+        raise InvalidValueError(
+            "model",
+            options.model.value,
+            "'rigid' for an object bolted to the robot (a fingertip of kind = 'rigid')",
+        )
+    clock.lap("placement")
+    model = robot.model
+    kin = kinematics(model, contact_frames(model, held, options), inputs.q)
+    clock.lap("kinematics")
+    oRw = held.wMo.rotation.T
+    grasp = design_grasp(options, held.wMo, [c.name for c in held.contacts], kin.wMcs)
+    found = loads(options, oRw, model.gravity.linear)
+    data = design(grasp, options, kin, inputs.limits, model)
+    clock.lap("grasp")
+    return Setup(inputs, held, kin, grasp, found, data, oRw)
 
 
 class Clock:
