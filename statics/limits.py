@@ -7,6 +7,8 @@ running for minutes, running out of memory or returning round-off as an answer.
 
 from __future__ import annotations
 
+import os
+
 #: Largest number of polygon edges of a polyhedral friction cone. The face and span
 #: counts grow linearly with it and the epsilon search's hulls faster; 64 edges already
 #: approximate the friction disc to ``1 - cos(pi / 64)`` = 0.12 %.
@@ -53,3 +55,69 @@ def batch_bytes(grasps: int, contacts: int, edges: int, dim: int = 4) -> int:
     g = 2 * edges
     per_grasp = 8 * (6 * contacts * dim + 12 * contacts * g + contacts * (45 + 6 * dim + 6))
     return int(grasps) * per_grasp
+
+
+#: Largest memory [bytes] a sweep may hold (2 GiB, as a batch evaluation): a sweep keeps
+#: its result arrays and configurations for all N, and one chunk's intermediates (see
+#: :func:`sweep_bytes`); larger sweeps (``statics.sweep``, ``statics sweep --samples``,
+#: a trajectory's rows) are refused before any work: sweep them in parts.
+MAX_SWEEP_BYTES = 2 * 1024**3
+
+#: Bytes of intermediates per configuration of a running chunk, an upper estimate per
+#: velocity coordinate and force component (torque maps, forces, capacity LPs): about
+#: 30 kB were measured per configuration of ur5_allegro (22 joints, 4 soft fingers).
+SWEEP_WORK_BYTES = 128
+
+#: Bytes of the object placement kept per configuration with ``replace_each`` (a
+#: ``HeldObject`` with its contacts: about 7 kB were measured with four fingertips).
+SWEEP_PLACEMENT_BYTES = 2_500
+
+#: Largest input file [bytes] read whole into memory (a trajectory's CSV or NPY, an NPZ
+#: of grasps): 1 GiB of float64 NPY is 6 million configurations of 22 joints, more than
+#: a sweep holds within :data:`MAX_SWEEP_BYTES`; split larger files.
+MAX_INPUT_FILE_BYTES = 1024**3
+
+#: Largest number of local Dask workers per CPU core of this machine: a worker is a
+#: process of one thread with its own Python, numpy, Pinocchio and robot (a few hundred
+#: MB); beyond the cores they only share them (two per core leaves room for workers
+#: that wait), and thousands would exhaust the memory while they start.
+MAX_WORKERS_PER_CORE = 2
+
+#: Default time [s] to wait for a Dask scheduler to connect, to answer and to have a
+#: worker: one on a working network answers within milliseconds, a loaded one within
+#: seconds; without a bound a scheduler that accepts and never answers hangs forever.
+DEFAULT_SCHEDULER_TIMEOUT = 10.0
+#: Largest time-out [s] for a Dask scheduler (one hour).
+MAX_SCHEDULER_TIMEOUT = 3600.0
+
+
+def sweep_bytes(
+    configurations: int,
+    nq: int,
+    nv: int,
+    contacts: int,
+    dim: int,
+    chunk_size: int,
+    replace_each: bool = False,
+) -> int:
+    """Bytes a sweep of ``configurations`` holds: per configuration its row of ``Q`` (nq)
+    and its results (status, utilisation and binding joints (nv), margin, capacity,
+    friction use and binding contacts (k), object pose: ``118 + 9 nv + 9 k``), the
+    placement with ``replace_each``; and for the configurations of one chunk the
+    intermediates (:data:`SWEEP_WORK_BYTES` per joint and force component)."""
+    n, m = int(configurations), int(contacts) * int(dim)
+    row = 8 * int(nq) + 118 + 9 * int(nv) + 9 * int(contacts)
+    if replace_each:
+        row += SWEEP_PLACEMENT_BYTES * int(contacts)
+    work = SWEEP_WORK_BYTES * int(nv) * (m + 1)
+    return n * row + min(n, int(chunk_size)) * work
+
+
+def max_workers() -> int:
+    """The most local Dask workers: :data:`MAX_WORKERS_PER_CORE` per core this process
+    may run on."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    return MAX_WORKERS_PER_CORE * max(cores, 1)

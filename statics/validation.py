@@ -1,12 +1,14 @@
 """Validation of user input at the bottom of every layer, and immutable pose fields.
 
-``as_array``, ``as_real``, ``as_int`` and ``as_se3`` turn user values into
-checked arrays, numbers and poses; ``check_instance`` checks the type of an
-object argument; ``input_file`` and ``output_path`` check files before any
-work starts and ``write_atomic`` writes an output so that a failure leaves no
-half-written file (typed errors from :mod:`statics.exceptions` otherwise). The
-resource limits are in :mod:`statics.limits`. :class:`PoseField`
-stores a dataclass's pose as read-only rotation and translation arrays and
+``as_array``, ``as_real``, ``as_int``, ``as_flag`` and ``as_se3`` turn user values
+into checked arrays, numbers, flags and poses (``as_real_array`` checks the type and
+shape of a batch without reading it, for a memory-mapped one); ``check_instance``
+checks the type of an object argument; ``input_file`` and ``output_path`` check files
+before any work starts, and ``atomic_output`` (a stream) and ``write_atomic`` (bytes
+or text) write an output so that a failure, or a kill, leaves no half-written file
+(typed errors from :mod:`statics.exceptions` otherwise). The resource limits are in
+:mod:`statics.limits`; ``check_sweep_size`` and ``as_timeout`` apply some of them.
+:class:`PoseField` stores a dataclass's pose as read-only rotation and translation arrays and
 hands out a fresh ``pin.SE3`` on every read, so that no caller can change a
 frozen value (or a cache built from it) by mutating a pose. Dataclasses with
 pose fields are declared with :func:`frozen_dataclass`.
@@ -14,14 +16,16 @@ pose fields are declared with :func:`frozen_dataclass`.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import hashlib
 import numbers
 import os
 import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, TypeVar, overload
+from typing import IO, Any, Literal, TypeVar, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -32,7 +36,13 @@ from statics.exceptions import (
     InvalidValueError,
     NonFiniteError,
     PathError,
+    ResourceLimitError,
     ShapeError,
+)
+from statics.limits import (
+    MAX_SCHEDULER_TIMEOUT,
+    MAX_SWEEP_BYTES,
+    sweep_bytes,
 )
 
 if sys.version_info >= (3, 11):
@@ -107,6 +117,29 @@ def as_float_array(name: str, value: object) -> np.ndarray:
     return raw.astype(float, copy=False)
 
 
+def as_real_array(name: str, value: object, shape: tuple[int | None, ...]) -> np.ndarray:
+    """``value`` as an array of real numbers (integers or floats, not booleans) of the
+    given shape (None: any size), its entries not yet read: an ndarray (a memory-mapped
+    one too) is returned as it is, other values converted as :func:`as_float_array` does.
+    Check the entries with :func:`as_array`, part by part.
+
+    Raises:
+        InvalidValueError: strings, None, complex, booleans, objects, ragged rows.
+        ShapeError: the shape differs.
+    """
+    array = value if isinstance(value, np.ndarray) else as_float_array(name, value)
+    if array.dtype.kind not in "iuf":
+        raise InvalidValueError(
+            name, value, f"an array of real numbers, not dtype {array.dtype} (no booleans)"
+        )
+    if array.ndim != len(shape) or any(
+        want is not None and got != want for got, want in zip(array.shape, shape)
+    ):
+        expected = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+        raise ShapeError(name, array.shape, expected)
+    return array
+
+
 def as_real(name: str, value: object, allowed: str = "a finite real number") -> float:
     """``value`` as a finite float: a real number (not a bool, string, None, list or complex).
 
@@ -138,6 +171,65 @@ def as_int(name: str, value: object, low: int, high: int | None = None) -> int:
     return number
 
 
+def as_flag(name: str, value: object) -> bool:
+    """``value`` as a bool: True or False (or a numpy bool), nothing else.
+
+    Raises:
+        InvalidValueError: any other value (``"no"``, 0, None...).
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise InvalidValueError(name, value, "True or False")
+    return bool(value)
+
+
+def as_timeout(name: str, value: object) -> float:
+    """``value`` as a time-out [s]: a real number in ``(0, MAX_SCHEDULER_TIMEOUT]``.
+
+    Raises:
+        InvalidValueError: otherwise.
+    """
+    allowed = f"a time-out in seconds, > 0 and at most {MAX_SCHEDULER_TIMEOUT:g}"
+    seconds = as_real(name, value, allowed)
+    if not 0.0 < seconds <= MAX_SCHEDULER_TIMEOUT:
+        raise InvalidValueError(name, value, allowed)
+    return seconds
+
+
+def check_sweep_size(
+    name: str,
+    configurations: int,
+    nq: int,
+    nv: int,
+    contacts: int,
+    dim: int,
+    chunk_size: int,
+    replace_each: bool = False,
+) -> None:
+    """Refuse a sweep whose memory (:func:`statics.limits.sweep_bytes`) would exceed
+    :data:`~statics.limits.MAX_SWEEP_BYTES`, before any work.
+
+    Raises:
+        ResourceLimitError: too many configurations; the message gives the most allowed.
+    """
+    sizes = (nq, nv, contacts, dim, chunk_size, replace_each)
+    need = sweep_bytes(configurations, *sizes)
+    if need <= MAX_SWEEP_BYTES:
+        return
+    low, high = 1, int(configurations)  # the most configurations within the limit
+    while low < high:
+        middle = (low + high + 1) // 2
+        low, high = (
+            (middle, high) if sweep_bytes(middle, *sizes) <= MAX_SWEEP_BYTES else (low, middle - 1)
+        )
+    raise ResourceLimitError(
+        name,
+        configurations,
+        f"at most {low} configurations of this robot in one sweep (they would need "
+        f"{need / 2**30:.1f} GiB, the limit is {MAX_SWEEP_BYTES / 2**30:.0f} GiB); "
+        "sweep them in parts",
+    )
+
+
 def check_instance(name: str, value: object, kind: type | tuple[type, ...], what: str) -> Any:
     """``value`` if it is an instance of ``kind``; else :class:`InvalidValueError` (``what``)."""
     if not isinstance(value, kind):
@@ -151,11 +243,13 @@ def _path(name: str, path: object) -> Path:
     return Path(path)
 
 
-def input_file(name: str, path: object) -> Path:
-    """An existing, regular, readable file (a symlink is followed to its target).
+def input_file(name: str, path: object, max_bytes: int | None = None) -> Path:
+    """An existing, regular, readable file (a symlink is followed to its target), of at
+    most ``max_bytes`` bytes if given. Nothing is opened: a pipe is refused, not read.
 
     Raises:
-        PathError: missing, a directory or a device, or not readable.
+        PathError: missing, a directory, a device or a pipe, or not readable.
+        ResourceLimitError: larger than ``max_bytes``.
     """
     path = _path(name, path)
     if not path.exists():
@@ -164,6 +258,14 @@ def input_file(name: str, path: object) -> Path:
         raise PathError(name, path, "not a regular file (a directory, device or pipe)")
     if not os.access(path, os.R_OK):
         raise PathError(name, path, "not readable (permission denied)")
+    if max_bytes is not None:
+        size = path.stat().st_size
+        if size > max_bytes:
+            raise ResourceLimitError(
+                f"{name} {str(path)!r}",
+                f"{size} bytes",
+                f"a file of at most {max_bytes} bytes ({max_bytes / 2**30:.3g} GiB); split it",
+            )
     return path
 
 
@@ -192,46 +294,130 @@ def output_path(name: str, path: object) -> Path:
     return path
 
 
+@overload
+def atomic_output(
+    name: str, path: object, mode: Literal["w"]
+) -> contextlib.AbstractContextManager[IO[str]]: ...
+@overload
+def atomic_output(
+    name: str, path: object, mode: Literal["wb"]
+) -> contextlib.AbstractContextManager[IO[bytes]]: ...
+def atomic_output(
+    name: str, path: object, mode: str = "w"
+) -> contextlib.AbstractContextManager[Any]:
+    """A stream (text, UTF-8, ``newline=""``, with ``mode="w"``; bytes with ``"wb"``) on
+    a temporary file in the folder of ``path``, renamed onto ``path`` when the ``with``
+    block ends; if the block raises, the temporary file is removed and ``path`` is left
+    as it was. Until the rename ``path`` is untouched, so a process killed at any moment
+    leaves either the old file (or none) or the whole new one (and, killed before the
+    rename, its hidden temporary file ``.NAME.*.tmp`` beside it). The new file keeps the
+    permissions of the one it replaces (else those ``open`` would give). ``os.devnull``
+    discards what is written.
+
+    Raises:
+        PathError: the path is not writable (:func:`output_path`), or a write failed
+            (disk full, permission): the message names the path and the reason.
+    """
+    if mode not in ("w", "wb"):
+        raise InvalidValueError("mode", mode, "'w' (text) or 'wb' (bytes)")
+    return _atomic_output(name, output_path(name, path), mode)
+
+
+def _open(descriptor: int | str, mode: str) -> IO[Any]:
+    """A text stream (UTF-8, ``newline=""``) for ``"w"``, a byte stream for ``"wb"``."""
+    if mode == "w":
+        return open(descriptor, "w", encoding="utf-8", newline="")
+    return open(descriptor, "wb")
+
+
+@contextlib.contextmanager
+def _atomic_output(name: str, path: Path, mode: str) -> Iterator[IO[Any]]:
+    if os.path.abspath(path) == os.devnull:
+        with _open(os.devnull, mode) as sink:  # discarded; never replace the device
+            yield sink
+        return
+    try:
+        descriptor, temporary = tempfile.mkstemp(
+            dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"
+        )
+    except OSError as error:
+        raise PathError(name, path, f"cannot write it ({error.strerror or error})") from None
+    try:
+        with _open(descriptor, mode) as stream:
+            yield stream
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.chmod(temporary, path.stat().st_mode & 0o777 if path.exists() else _FILE_MODE)
+        os.replace(temporary, path)
+    except OSError as error:
+        Path(temporary).unlink(missing_ok=True)
+        raise PathError(name, path, f"cannot write it ({error.strerror or error})") from None
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
 def write_atomic(name: str, path: object, data: str | bytes) -> Path:
-    """Write ``data`` to a temporary file in the same folder, then rename it onto ``path``.
+    """Write ``data`` to a temporary file in the same folder, then rename it onto ``path``
+    (:func:`atomic_output`, the one mechanism of every output).
 
     A failure (disk full, permission) leaves ``path`` as it was and no temporary file.
 
     Raises:
         PathError: the path is not writable (:func:`output_path`) or the write failed.
     """
-    path = output_path(name, path)
+    target = output_path(name, path)
     payload = data.encode() if isinstance(data, str) else data
-    if os.path.abspath(path) == os.devnull:
-        return path  # discarded; never replace the device itself
-    descriptor, temporary = tempfile.mkstemp(
-        dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"
-    )
-    try:
-        with os.fdopen(descriptor, "wb") as stream:
-            stream.write(payload)
-        os.chmod(temporary, path.stat().st_mode & 0o777 if path.exists() else _FILE_MODE)
-        os.replace(temporary, path)
-    except OSError as error:
-        Path(temporary).unlink(missing_ok=True)
-        raise PathError(name, path, f"cannot write it ({error.strerror or error})") from None
-    return path
+    with atomic_output(name, target, "wb") as stream:
+        stream.write(payload)
+    return target
 
 
 #: Slack [rad or m] beyond a joint limit still counted as inside it (round-off of q).
 JOINT_LIMIT_TOLERANCE = 1e-9
 
 
-def check_robot(name: str, robot: object) -> pin.Model:
-    """The ``pin.Model`` of a robot argument (anything with a ``model`` attribute holding one).
+def check_robot(name: str, robot: object, fingerprint: bytes | None = None) -> pin.Model:
+    """The ``pin.Model`` of a robot argument (anything with a ``model`` attribute holding
+    one); with ``fingerprint``, the model must also have it (:func:`model_fingerprint`).
 
     Raises:
-        InvalidValueError: ``robot`` is None or has no Pinocchio model.
+        InvalidValueError: ``robot`` is None or has no Pinocchio model, or another model
+            than the fingerprint's.
     """
     model = getattr(robot, "model", None)
     if not isinstance(model, pin.Model):
         raise InvalidValueError(name, robot, "a robot with a pinocchio model (robots.load(name))")
+    if fingerprint is not None and model_fingerprint(model) != fingerprint:
+        raise InvalidValueError(
+            name,
+            robot,
+            "the robot this work was given (the same joints, frames, placements, inertias "
+            "and limits); this is another one",
+        )
     return model
+
+
+def model_fingerprint(model: pin.Model) -> bytes:
+    """A digest of what a model computes with: its joints (names, placements), inertias,
+    frames (names, parents, placements), position limits and gravity, rounded to 9
+    significant digits (so that one URDF read on two machines gives one fingerprint)."""
+    digest = hashlib.sha256()
+    digest.update(
+        repr((model.nq, model.nv, list(model.names), [f.name for f in model.frames])).encode()
+    )
+    numbers = [
+        *(p.homogeneous for p in model.jointPlacements),
+        *(np.r_[i.mass, i.lever, i.inertia.ravel()] for i in model.inertias),
+        *(np.r_[f.parentJoint, f.placement.homogeneous.ravel()] for f in model.frames),
+        np.asarray(model.lowerPositionLimit),
+        np.asarray(model.upperPositionLimit),
+        np.asarray(model.gravity.vector),
+    ]
+    for values in numbers:
+        rounded = np.array([float(f"{v:.9g}") for v in np.ravel(values)])
+        digest.update(rounded.tobytes())
+    return digest.digest()
 
 
 def check_joint_limits(name: str, model: pin.Model, q: np.ndarray) -> None:

@@ -31,6 +31,7 @@ robot from ``recipe``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -40,7 +41,14 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from statics.analysis.forces import ForceStatus
-from statics.distributed import chunk_slices, map_chunks
+from statics.distributed import (
+    Recipe,
+    check_chunk_size,
+    check_client,
+    check_recipe,
+    chunk_slices,
+    map_chunks,
+)
 from statics.exceptions import InvalidValueError
 from statics.manipulator.budget import steps
 from statics.manipulator.budget.capacity import capacities, capacity_loads
@@ -56,10 +64,14 @@ from statics.validation import (
     JOINT_LIMIT_TOLERANCE,
     PoseField,
     as_array,
+    as_flag,
+    as_real_array,
     check_joint_limits,
     check_robot,
+    check_sweep_size,
     freeze,
     frozen_dataclass,
+    model_fingerprint,
 )
 
 #: Configurations per chunk by default. Each chunk starts with empty caches of active sets
@@ -420,12 +432,6 @@ def _checked(model: pin.Model, Q: np.ndarray, rows: slice, within_limits: bool) 
     return Q_rows
 
 
-def _flag(name: str, value: object) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise InvalidValueError(name, value, "True or False")
-    return bool(value)
-
-
 def _setup(
     robot: Robot,
     q0: np.ndarray,
@@ -440,6 +446,37 @@ def _setup(
     kin = steps.kinematics(robot.model, steps.contact_frames(robot.model, first, options), q0)
     hMo = kin.wMh.actInv(first.wMo)
     return _Setup(first, hMo, replace_each, capacity, inputs.limits, options)
+
+
+def _checked_recipe(robot: Robot, client: Any, recipe: object) -> Recipe | None:
+    """The recipe, checked, whose result each worker checks to be ``robot`` (its model's
+    fingerprint); with a client, a recipe is needed and the client checked."""
+    if client is not None and recipe is None:
+        raise InvalidValueError(
+            "recipe",
+            recipe,
+            "a picklable callable that builds the robot on each worker, "
+            "e.g. functools.partial(robots.load, name), when a client is given",
+        )
+    if client is not None:
+        check_client(client)
+    if recipe is None:
+        return None
+    same_robot = functools.partial(check_robot, fingerprint=model_fingerprint(robot.model))
+    return check_recipe(recipe, same_robot)
+
+
+def _check_configurations(
+    robot: Robot, setup: _Setup, Q: np.ndarray, slices: list[slice], chunk_size: int
+) -> None:
+    """Refuse a sweep too large for the memory, then any bad configuration (the first,
+    chunk by chunk: a memory-mapped ``Q`` is read a chunk at a time), before any work."""
+    model = robot.model
+    contacts, dim = len(setup.held.contacts), setup.options.model.dim
+    sizes = (model.nq, model.nv, contacts, dim, chunk_size, setup.replace_each)
+    check_sweep_size("Q", len(Q), *sizes)
+    for rows in slices:
+        _checked(model, Q, rows, not setup.options.allow_outside_limits)
 
 
 def sweep(
@@ -458,9 +495,14 @@ def sweep(
 ) -> Sweep:
     """:func:`statics.torque_budget` at every configuration of ``Q``, as arrays.
 
+    Every argument is checked before any work (the configurations too, a chunk at a
+    time), and the memory the sweep needs is bounded
+    (:func:`statics.validation.check_sweep_size`).
+
     Args:
         robot: the assembly (``robots.load(name)``).
-        Q: configurations (N, nq); a memory-mapped array is read one chunk at a time.
+        Q: configurations (N, nq) of real numbers; a memory-mapped array is read one
+            chunk at a time.
         held: the object and contacts at ``Q[0]``; default ``robot.place_object(Q[0])``.
             They then move with the hand (module docstring).
         options: the budget options of every configuration (:class:`BudgetOptions`).
@@ -468,39 +510,41 @@ def sweep(
         capacity: also compute the capacity at every q (one more LP per q).
         chunk_size: configurations per chunk (per task on a cluster).
         progress: a progress bar on stderr.
-        client: a ``dask.distributed.Client``: the chunks run on its workers.
-        recipe: with ``client``, a picklable callable that builds ``robot`` on each
-            worker, e.g. ``functools.partial(robots.load, "ur5_allegro")``.
+        client: a running ``dask.distributed.Client``: the chunks run on its workers.
+        recipe: with ``client``, a picklable callable with no arguments that builds
+            ``robot`` on each worker, e.g. ``functools.partial(robots.load,
+            "ur5_allegro")`` or a function of your script; each worker checks that it
+            built a robot with ``robot``'s model.
         overrides: options changed from ``options``, by name (``object_mass``, ``mu``...).
 
     Raises:
-        InvalidValueError: ``client`` without ``recipe``, or an empty ``Q``.
+        InvalidValueError: a flag that is not True or False, no robot, an empty ``Q`` or
+            one of strings, complex numbers or booleans, ``client`` not a running Dask
+            client or without ``recipe``, a recipe that is not a picklable callable
+            (:func:`statics.distributed.check_recipe`), a configuration outside the
+            joint limits; on a worker, a recipe that built something else.
+        ResourceLimitError: more configurations than the memory limit allows.
         UnknownNameError: an override that is not a budget option.
         ShapeError, NonFiniteError: a bad configuration (its chunk is named).
     """
     options = BudgetOptions.of(options, **overrides)
-    replace_each, capacity = _flag("replace_each", replace_each), _flag("capacity", capacity)
+    replace_each, capacity = as_flag("replace_each", replace_each), as_flag("capacity", capacity)
+    progress, size = as_flag("progress", progress), check_chunk_size(chunk_size)
     nq = check_robot("robot", robot).nq
-    Q = Q if isinstance(Q, np.ndarray) else np.asarray(Q, dtype=float)  # a memmap stays one
-    if np.ndim(Q) != 2 or np.shape(Q)[1] != nq or np.shape(Q)[0] == 0:
-        as_array("Q", Q, (None, nq))  # a ShapeError for the wrong shape
-        raise InvalidValueError("Q", np.shape(Q), f"at least one configuration (N >= 1, {nq})")
-    if client is not None and recipe is None:
-        raise InvalidValueError(
-            "recipe",
-            recipe,
-            "a picklable callable that builds the robot on each worker, "
-            "e.g. functools.partial(robots.load, name), when a client is given",
-        )
+    Q = as_real_array("Q", Q, (None, nq))  # an ndarray (a memmap) is not read here
+    if len(Q) == 0:
+        raise InvalidValueError("Q", Q.shape, f"at least one configuration (N >= 1, {nq})")
+    checked_recipe = _checked_recipe(robot, client, recipe)
     setup = _setup(robot, as_array("Q[0]", Q[0], (nq,)), held, options, replace_each, capacity)
-    slices = chunk_slices(len(Q), chunk_size)
+    slices = chunk_slices(len(Q), size)
+    _check_configurations(robot, setup, Q, slices, size)
     within_limits = not options.allow_outside_limits
     chunks = ((setup, _checked(robot.model, Q, s, within_limits)) for s in slices)
     results = map_chunks(
         _sweep_chunk,
         chunks,
         local=robot,
-        recipe=recipe,
+        recipe=checked_recipe,
         client=client,
         sizes=[s.stop - s.start for s in slices],
         progress=progress,
