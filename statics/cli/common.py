@@ -1,9 +1,17 @@
-"""What the commands share: exit codes, output checks, Dask clients and live viewers."""
+"""What the commands share: exit codes, output and cluster checks, Dask clients and live
+viewers.
+
+Every command's output paths are checked (:func:`check_outputs`) before its work
+starts, and every output is written atomically
+(:func:`statics.validation.atomic_output`); the cluster flags are checked
+(:func:`check_cluster_options`) before any input is read.
+"""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -11,25 +19,58 @@ from typing import Any
 
 from statics import distributed
 from statics.exceptions import InvalidValueError
-from statics.limits import MAX_LOAD
+from statics.limits import MAX_LOAD, max_workers
 from statics.manipulator.budget import BudgetStatus, TorqueBudget
-from statics.validation import output_path
+from statics.pictures.plots import png_path
+from statics.validation import as_int, as_timeout, output_path
 
 #: Exit status: holds, does not hold, bad input, could not decide.
 EXIT_HOLDS, EXIT_DOES_NOT_HOLD, EXIT_BAD_INPUT, EXIT_UNDECIDED = 0, 1, 2, 3
 #: The output flags checked before any work.
 OUTPUTS = ("json", "html", "out", "plot")
+#: The input file flags, which no output may replace.
+INPUTS = ("q_file", "grasps")
 
 
 def check_outputs(args: argparse.Namespace) -> None:
-    """Refuse unwritable output paths and out-of-range loads before any work starts."""
+    """Refuse unwritable output paths (``--plot`` must name a ``.png``), two outputs on one
+    file, an output that would replace an input file, and out-of-range loads, before any
+    work starts."""
+    seen: dict[str, str] = {}
+    inputs = {
+        os.path.realpath(getattr(args, name)): name
+        for name in INPUTS
+        if isinstance(getattr(args, name, None), (str, os.PathLike))
+    }
     for option in OUTPUTS:
         path = getattr(args, option, None)
-        if path is not None:
-            output_path(f"--{option}", path)
+        if path is None:
+            continue
+        target = (
+            png_path(f"--{option}", path) if option == "plot" else output_path(f"--{option}", path)
+        )
+        real = os.path.realpath(target)
+        if real == os.devnull:
+            continue
+        if real in seen:
+            raise InvalidValueError(f"--{option}", str(path), f"a file other than --{seen[real]}'s")
+        if real in inputs:
+            flag = "--" + inputs[real].replace("_", "-")
+            raise InvalidValueError(f"--{option}", str(path), f"a file other than the input {flag}")
+        seen[real] = option
     mass = getattr(args, "mass", None)
     if mass is not None and not 0.0 <= mass <= MAX_LOAD:
         raise InvalidValueError("--mass", mass, f"a finite mass in [0, {MAX_LOAD:g}] kg")
+
+
+def check_cluster_options(args: argparse.Namespace) -> None:
+    """Refuse a bad ``--timeout``, ``--workers`` (at most :func:`statics.limits.max_workers`)
+    or ``--scheduler`` address, before any input is read or any cluster started."""
+    as_timeout("--timeout", args.timeout)
+    if args.workers is not None:
+        as_int("--workers", args.workers, 1, max_workers())
+    if args.scheduler is not None:
+        distributed.check_address("--scheduler", args.scheduler)
 
 
 def exit_status(result: TorqueBudget, stays_held: bool = True) -> int:
@@ -41,10 +82,12 @@ def exit_status(result: TorqueBudget, stays_held: bool = True) -> int:
 
 @contextlib.contextmanager
 def dask_client(args: argparse.Namespace) -> Iterator[Any]:
-    """The Dask client of ``--scheduler`` or ``--workers`` (None for neither), closed after."""
+    """The Dask client of ``--scheduler`` or ``--workers`` (None for neither), closed after;
+    a scheduler must answer, and have a worker, within ``--timeout`` seconds."""
     client = None
+    check_cluster_options(args)
     if args.scheduler is not None:
-        client = distributed.connect(args.scheduler)
+        client = distributed.connect(args.scheduler, args.timeout)
         slow = distributed.trimming_workers(client)
         if slow:
             print(
@@ -54,7 +97,7 @@ def dask_client(args: argparse.Namespace) -> Iterator[Any]:
                 file=sys.stderr,
             )
     elif args.workers is not None:
-        client = distributed.local_client(args.workers)
+        client = distributed.local_client(args.workers, args.timeout)
     try:
         yield client
     finally:

@@ -16,8 +16,10 @@ from statics.analysis.quality import (
     evaluate_grasps_chunked,
     random_sphere_grasps,
 )
-from statics.cli.common import dask_client
+from statics.cli.common import check_cluster_options, dask_client
 from statics.exceptions import InvalidValueError
+from statics.limits import MAX_INPUT_FILE_BYTES
+from statics.model.cones import polyhedral_cone
 from statics.model.contacts import ContactModel
 from statics.validation import as_int, input_file, write_atomic
 
@@ -56,10 +58,16 @@ def _grasps(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray, str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Evaluate the grasps, print a summary, write the JSON."""
-    points, normals, source = _grasps(args)
+    """Check the arguments (before any work: the friction, the cones, the chunk size, the
+    cluster flags, the grasps file regular and bounded), evaluate the grasps, print a
+    summary, write the JSON (atomically)."""
     gamma = args.gamma if ContactModel.parse(args.model).has_torsion else 0.0
+    polyhedral_cone(args.model, args.mu, gamma, args.edges)  # refuses a bad mu, gamma, edges
     as_int("--chunk-size", args.chunk_size, 1)
+    check_cluster_options(args)
+    if args.grasps is not None:
+        input_file("--grasps", args.grasps, MAX_INPUT_FILE_BYTES)
+    points, normals, source = _grasps(args)
     quality = (args.mu, args.model, gamma, args.edges)
     start = time.perf_counter()
     with dask_client(args) as client:

@@ -210,7 +210,21 @@ def _picture_options(parser: argparse.ArgumentParser) -> None:
 def _cluster_options(parser: argparse.ArgumentParser) -> None:
     cluster = parser.add_mutually_exclusive_group()
     cluster.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler (tcp://host:8786)")
-    cluster.add_argument("--workers", type=int, metavar="N", help="a local Dask cluster of N")
+    cluster.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="a local Dask cluster of N processes "
+        f"(at most {distributed.MAX_WORKERS_PER_CORE} per core)",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=distributed.DEFAULT_SCHEDULER_TIMEOUT,
+        metavar="SECONDS",
+        help="how long to wait for the scheduler to connect, answer and have a worker, "
+        f"default {distributed.DEFAULT_SCHEDULER_TIMEOUT:g} s",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
@@ -329,7 +343,12 @@ def _sweep_parser(commands: Any) -> argparse.ArgumentParser:
     )
     source = sweep.add_mutually_exclusive_group(required=True)
     source.add_argument("--q-file", type=Path, metavar="PATH", help="configurations (CSV or NPY)")
-    source.add_argument("--samples", type=int, metavar="N", help="N sampled arm configurations")
+    source.add_argument(
+        "--samples",
+        type=int,
+        metavar="N",
+        help="N sampled arm configurations (as many as the sweep's memory limit allows)",
+    )
     _robot_option(sweep)
     sweep.add_argument("--joints", nargs="+", metavar="NAME", help="joints to sample (default arm)")
     sweep.add_argument("--seed", type=int, default=0, help="seed of the samples, default 0")
@@ -343,8 +362,12 @@ def _sweep_parser(commands: Any) -> argparse.ArgumentParser:
         default=SWEEP_CHUNK_SIZE,
         help=f"configurations per chunk, default {SWEEP_CHUNK_SIZE}",
     )
-    sweep.add_argument("--out", type=Path, metavar="CSV", help="write the results as CSV")
-    sweep.add_argument("--plot", type=Path, metavar="PNG", help="write a plot (PNG)")
+    sweep.add_argument(
+        "--out", type=Path, metavar="CSV", help="write the results as CSV (replaced whole)"
+    )
+    sweep.add_argument(
+        "--plot", type=Path, metavar="PNG", help="write a plot (a NAME.png, replaced whole)"
+    )
     _cluster_options(sweep)
     return sweep
 

@@ -9,14 +9,22 @@ import time
 import numpy as np
 
 import robots
-from statics.cli.common import EXIT_DOES_NOT_HOLD, EXIT_HOLDS, EXIT_UNDECIDED, dask_client
+from statics.cli.common import (
+    EXIT_DOES_NOT_HOLD,
+    EXIT_HOLDS,
+    EXIT_UNDECIDED,
+    check_cluster_options,
+    dask_client,
+)
 from statics.cli.parser import budget_options
+from statics.limits import MAX_INPUT_FILE_BYTES
 from statics.manipulator.budget import BudgetStatus
 from statics.manipulator.sweep import BUDGET_STATUSES, Sweep, sweep
 from statics.manipulator.torques import hand_joint
 from statics.manipulator.trajectory import read_trajectory, write_result_csv
 from statics.manipulator.workspace import arm_joints, sample_configurations
 from statics.pictures.plots import trajectory_plot, workspace_plot
+from statics.validation import as_int, check_sweep_size, input_file
 
 
 def _configurations(
@@ -61,9 +69,22 @@ def _summary(result: Sweep, elapsed: float, time_s: np.ndarray | None) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Sweep the configurations, print a summary, write the CSV and the plot."""
+    """Check the arguments (before any work: the input file regular and bounded, the
+    counts, the seed, the cluster flags, the memory of ``--samples``), sweep the
+    configurations, print a summary, write the CSV and the plot (atomically)."""
+    if args.q_file is not None:
+        input_file("--q-file", args.q_file, MAX_INPUT_FILE_BYTES)
+    else:
+        as_int("--samples", args.samples, 1)
+    as_int("--seed", args.seed, 0, 2**63 - 1)
+    as_int("--chunk-size", args.chunk_size, 1)
+    check_cluster_options(args)
     assembly = robots.load(args.robot)
     options = budget_options(args, assembly)
+    if args.q_file is None:
+        model, tips = assembly.model, assembly.placement_fingertips or assembly.fingertips
+        sizes = (model.nq, model.nv, len(tips), options.model.dim, args.chunk_size)
+        check_sweep_size("--samples", args.samples, *sizes, args.replace_each)
     Q, time_s, joints = _configurations(args, assembly)
     start = time.perf_counter()
     with dask_client(args) as client:

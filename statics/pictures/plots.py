@@ -2,17 +2,24 @@
 
 matplotlib is optional (extra ``plot``); without it these raise
 :class:`statics.MissingDependencyError`. The Agg backend draws off-screen.
+
+The output path is checked before anything is drawn (a writable folder, a file
+name ending in ``.png``, not a directory or a device), and the PNG is written
+through :func:`statics.validation.atomic_output` (a temporary file renamed once
+complete): a failure leaves no half-written picture.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from statics.exceptions import InvalidValueError, MissingDependencyError
+from statics.exceptions import InvalidValueError, MissingDependencyError, PathError
 from statics.manipulator.sweep import Sweep
+from statics.validation import atomic_output, output_path
 
 #: How many of the most loaded joints a trajectory plot draws by name.
 LABELLED_JOINTS = 8
@@ -29,9 +36,34 @@ def _pyplot() -> Any:
     return plt
 
 
+def png_path(name: str, path: object) -> Path:
+    """``path`` if a PNG can be written there (:func:`statics.validation.output_path`,
+    and a name ending in ``.png``, or ``os.devnull``), checked before any drawing.
+
+    Raises:
+        PathError: otherwise.
+    """
+    target = output_path(name, path)
+    if target.suffix.lower() != ".png" and os.path.abspath(target) != os.devnull:
+        raise PathError(name, target, "a PNG file name (NAME.png)")
+    return target
+
+
+def _save(figure: Any, name: str, path: Path, dpi: int) -> None:
+    """The figure as a PNG at ``path``, atomically."""
+    with atomic_output(name, path, "wb") as stream:
+        figure.savefig(stream, format="png", dpi=dpi)
+
+
 def trajectory_plot(result: Sweep, path: str | Path, time: np.ndarray | None = None) -> Path:
     """Each joint's utilisation over time, the limit (1) drawn and the binding joint named;
-    below it, the capacity over time. ``time`` [s] defaults to the configuration index."""
+    below it, the capacity over time. ``time`` [s] defaults to the configuration index.
+
+    Raises:
+        PathError: ``path`` is not a writable ``.png`` file name (before drawing), or the
+            write failed.
+    """
+    target = png_path("path", path)
     plt = _pyplot()
     t = np.arange(len(result)) if time is None else np.asarray(time)
     with_capacity = result.capacity is not None
@@ -74,14 +106,22 @@ def trajectory_plot(result: Sweep, path: str | Path, time: np.ndarray | None = N
         bottom.set_ylabel(f"capacity [{unit}]")
     axes[-1, 0].set_xlabel("time [s]" if time is not None else "configuration")
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return Path(path)
+    try:
+        _save(figure, "path", target, 110)
+    finally:
+        plt.close(figure)
+    return target
 
 
 def workspace_plot(result: Sweep, path: str | Path) -> Path:
     """Capacity at each object position: a 3-D scatter and its projections on the
-    horizontal (x-y) and two vertical (x-z, y-z) planes, coloured by capacity."""
+    horizontal (x-y) and two vertical (x-z, y-z) planes, coloured by capacity.
+
+    Raises:
+        PathError: ``path`` is not a writable ``.png`` file name (before drawing), or the
+            write failed.
+    """
+    target = png_path("path", path)
     plt = _pyplot()
     if result.capacity is None:
         raise InvalidValueError("result.capacity", None, "a sweep run with capacity=True")
@@ -101,6 +141,8 @@ def workspace_plot(result: Sweep, path: str | Path) -> Path:
     figure.colorbar(points, ax=figure.axes, shrink=0.6, label=f"capacity [{unit}]")
     figure.suptitle(f"{result.robot}: capacity over {len(result)} configurations")
     figure.subplots_adjust(hspace=0.35, wspace=0.3)
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
-    return Path(path)
+    try:
+        _save(figure, "path", target, 100)
+    finally:
+        plt.close(figure)
+    return target

@@ -18,13 +18,19 @@ from statics.analysis.quality.metrics import (
     singular_values,
 )
 from statics.analysis.quality.results import BatchQuality, QualityStatus
-from statics.distributed import DEFAULT_CHUNK_SIZE, chunk_slices, map_chunks, progress_bar
+from statics.distributed import (
+    DEFAULT_CHUNK_SIZE,
+    check_client,
+    chunk_slices,
+    map_chunks,
+    progress_bar,
+)
 from statics.exceptions import InvalidValueError, ResourceLimitError, ShapeError
 from statics.limits import MAX_BATCH_BYTES, MAX_CONTACTS, batch_bytes
 from statics.model.cones import DEFAULT_EDGES, ConeApproximation, polyhedral_cone
 from statics.model.contacts import ContactModel, tangent_frames
 from statics.model.spatial import wrench_adjoints
-from statics.validation import as_array, as_int, as_real, freeze
+from statics.validation import as_array, as_flag, as_int, as_real, as_real_array, freeze
 
 #: evaluate_grasps builds grasp maps, primitive wrenches and singular values in chunks of this size.
 BATCH_CHUNK = 10_000
@@ -162,18 +168,35 @@ def evaluate_grasps_chunked(
     gathered into arrays.
 
     ``points`` and ``normals`` (N, k, 3) may be memory-mapped (``np.load(path,
-    mmap_mode="r")``): only one shard per chunk in flight is read into memory.
+    mmap_mode="r")``): only one shard per chunk in flight is read into memory. Every
+    argument is checked before any shard runs (the arrays a shard at a time).
+
+    Raises:
+        InvalidValueError: arrays of strings, complex numbers or booleans, a bad friction,
+            model, cone, length, flag or chunk size, a client that is not a running Dask
+            client.
+        ShapeError, NonFiniteError: badly shaped or non-finite arrays (the shard named).
+        ResourceLimitError: too many contacts, or a shard too large for the memory.
     """
-    points = points if isinstance(points, np.ndarray) else np.asarray(points, dtype=float)
-    normals = normals if isinstance(normals, np.ndarray) else np.asarray(normals, dtype=float)
-    shape = np.shape(points)
-    if len(shape) != 3 or shape[2] != 3:
-        raise ShapeError("points", shape, "(N, k, 3)")
-    if np.shape(normals) != shape:
-        raise ShapeError("normals", np.shape(normals), f"the shape of points {shape}")
+    points = as_real_array("points", points, (None, None, 3))
+    normals = as_real_array("normals", normals, points.shape)
+    shape = points.shape
+    if shape[0] == 0 or shape[1] == 0:
+        raise ShapeError("points", shape, "(N, k, 3) with N >= 1 grasps of k >= 1 contacts")
+    model = ContactModel.parse(model)
+    polyhedral_cone(model, mu, gamma, edges, ConeApproximation.INNER)  # mu, gamma, edges
+    if length is not None:
+        check_length(length)
+    progress = as_flag("progress", progress)
+    slices = chunk_slices(shape[0], chunk_size)
+    check_batch_size(min(shape[0], slices[0].stop), shape[1], int(edges))
+    for part in slices:
+        as_array(f"points[{part.start}:{part.stop}]", points[part], (None, None, 3))
+        as_array(f"normals[{part.start}:{part.stop}]", normals[part], (None, None, 3))
+    if client is not None:
+        check_client(client)
     n = shape[0]
     options = {"mu": mu, "model": model, "gamma": gamma, "edges": edges, "length": length}
-    slices = chunk_slices(n, chunk_size)
     out_closure, out_status = np.zeros(n, dtype=bool), np.zeros(n, dtype=np.uint8)
     out = [np.zeros(n) for _ in range(4)]  # epsilon, sigma_min, isotropy, length
     shards = ((np.asarray(points[s]), np.asarray(normals[s]), options) for s in slices)
