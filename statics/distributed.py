@@ -325,6 +325,23 @@ def check_client(client: object, timeout: float = DEFAULT_SCHEDULER_TIMEOUT) -> 
     return client
 
 
+def check_workers(name: str, n_workers: object) -> int:
+    """``n_workers`` as an int in ``[1, max_workers()]`` (:data:`MAX_WORKERS_PER_CORE` per
+    core of this machine); :class:`InvalidValueError` otherwise."""
+    most = max_workers()
+    if (
+        isinstance(n_workers, (bool, np.bool_))
+        or not isinstance(n_workers, (int, np.integer))
+        or not 1 <= n_workers <= most
+    ):
+        raise InvalidValueError(
+            name,
+            n_workers,
+            f"an integer in [1, {most}] ({MAX_WORKERS_PER_CORE} per core of this machine)",
+        )
+    return int(n_workers)
+
+
 def local_client(n_workers: int, timeout: float = DEFAULT_SCHEDULER_TIMEOUT) -> Any:
     """A ``dask.distributed.Client`` on a new ``LocalCluster`` of ``n_workers`` processes,
     one thread each (close it with ``client.close(); client.cluster.close()``); the
@@ -335,24 +352,14 @@ def local_client(n_workers: int, timeout: float = DEFAULT_SCHEDULER_TIMEOUT) -> 
             (:data:`~statics.limits.MAX_WORKERS_PER_CORE` per core), a bad ``timeout``.
         MissingDependencyError: dask.distributed is not installed (extra ``dist``).
     """
-    most = max_workers()
-    if (
-        isinstance(n_workers, (bool, np.bool_))
-        or not isinstance(n_workers, (int, np.integer))
-        or not 1 <= n_workers <= most
-    ):
-        raise InvalidValueError(
-            "workers",
-            n_workers,
-            f"an integer in [1, {most}] ({MAX_WORKERS_PER_CORE} per core of this machine)",
-        )
+    workers = check_workers("workers", n_workers)
     seconds = as_timeout("timeout", timeout)
     distributed = _distributed()
     import dask
 
     with dask.config.set(WORKER_ENVIRON):
         cluster = distributed.LocalCluster(
-            n_workers=int(n_workers),
+            n_workers=workers,
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
@@ -430,8 +437,9 @@ def _no_answer(distributed: Any, address: str, seconds: float) -> str | None:
     of its own so that neither a running event loop nor a stuck name lookup matters."""
     outcome: list[BaseException | None] = []
 
-    async def handshake() -> None:
-        comm = await asyncio.wait_for(distributed.comm.connect(address, timeout=seconds), seconds)
+    async def handshake() -> None:  # Dask's connect gives up at ``seconds`` itself
+        connecting = distributed.comm.connect(address, timeout=seconds)
+        comm = await asyncio.wait_for(connecting, seconds + 1.0)
         await comm.close()
 
     def probe() -> None:
@@ -443,14 +451,14 @@ def _no_answer(distributed: Any, address: str, seconds: float) -> str | None:
 
     thread = threading.Thread(target=probe, name="statics-scheduler-probe", daemon=True)
     thread.start()
-    thread.join(seconds + 1.0)
+    thread.join(seconds + 2.0)
     if not outcome:
         return f"no answer within {seconds:g} s"
     error = outcome[0]
     if error is None:
         return None
     if isinstance(error, (TimeoutError, asyncio.TimeoutError)):
-        return f"it accepted the connection but did not answer within {seconds:g} s"
+        return f"it accepted the connection but gave no Dask handshake within {seconds:g} s"
     if not isinstance(error, Exception):
         raise error
     return " ".join(str(error).split())[:200] or type(error).__name__

@@ -195,3 +195,103 @@ def test_only_statics_errors_escape_the_grasp_api(points, normals, mu):
             call()
         except StaticsError:
             pass
+
+
+# --- trajectories, sweeps and Dask addresses ----------------------------------------------
+
+_ALLEGRO: dict[str, object] = {}
+
+
+def _allegro():
+    """The allegro hand, loaded once for these properties (hypothesis cannot take fixtures
+    of another scope in every plugin version)."""
+    if "robot" not in _ALLEGRO:
+        import robots
+
+        _ALLEGRO["robot"] = robots.load("allegro")
+    return _ALLEGRO["robot"]
+
+
+@given(data=st.binary(max_size=300), suffix=st.sampled_from([".csv", ".npy", ".txt"]))
+def test_random_trajectory_files_give_a_trajectory_or_a_typed_error(tmp_path_factory, data, suffix):
+    from statics.manipulator.trajectory import read_trajectory
+
+    robot = _allegro()
+    path = tmp_path_factory.mktemp("random") / f"q{suffix}"
+    path.write_bytes(data)
+    try:
+        trajectory = read_trajectory(path, robot.model, robot.q_grasp)
+    except StaticsError:
+        return
+    assert trajectory.Q.ndim == 2 and trajectory.Q.shape[1] == robot.model.nq
+    assert len(trajectory.Q) >= 1 and np.isfinite(trajectory.Q).all()
+
+
+@given(
+    values=st.lists(
+        st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=2, max_size=2),
+        min_size=1,
+        max_size=20,
+    ),
+    bom=st.booleans(),
+)
+def test_trajectory_csv_values_read_back_exactly(tmp_path_factory, values, bom):
+    """Floats written with repr (any magnitude, negative zero too) read back bit for bit,
+    into the joints named by the header, the others at their defaults."""
+    from statics.manipulator.trajectory import read_trajectory
+
+    robot = _allegro()
+    text = "time,joint_3.0\n" + "".join(f"{t!r},{q!r}\n" for t, q in values)
+    path = tmp_path_factory.mktemp("round") / "q.csv"
+    path.write_bytes(text.encode("utf-8-sig" if bom else "utf-8"))
+    trajectory = read_trajectory(path, robot.model, robot.q_grasp)
+    expected = np.array(values)
+    np.testing.assert_array_equal(trajectory.time, expected[:, 0])
+    index = robot.model.idx_qs[robot.model.getJointId("joint_3.0")]
+    np.testing.assert_array_equal(trajectory.Q[:, index], expected[:, 1])
+    others = np.delete(trajectory.Q, index, axis=1)
+    np.testing.assert_array_equal(
+        others, np.delete(np.tile(robot.q_grasp, (len(values), 1)), index, axis=1)
+    )
+
+
+@given(
+    dtype=st.sampled_from(["f8", "f4", "i4", "u1", "c16", "?", "U2", "S3", "f2"]),
+    shape=st.lists(st.integers(0, 3), min_size=0, max_size=3).map(tuple),
+    nq=st.booleans(),
+)
+def test_random_npy_arrays_give_a_trajectory_or_a_typed_error(tmp_path_factory, dtype, shape, nq):
+    from statics.manipulator.trajectory import read_trajectory
+
+    robot = _allegro()
+    if nq and len(shape) == 2:
+        shape = (shape[0], robot.model.nq)
+    array = np.zeros(shape, dtype=dtype)
+    path = tmp_path_factory.mktemp("npy") / "q.npy"
+    np.save(path, array)
+    try:
+        trajectory = read_trajectory(path, robot.model, robot.q_grasp)
+    except StaticsError:
+        return
+    assert array.dtype.kind in "iuf", array.dtype  # never complex, bool, strings
+    assert trajectory.Q.shape == shape and shape[0] >= 1
+    np.testing.assert_array_equal(trajectory.Q, array.astype(float))
+
+
+@given(
+    address=st.one_of(
+        st.text(max_size=30), st.from_regex(r"\A(tcp://)?[a-z0-9.\[\]:]{0,20}:\d{0,6}\Z")
+    )
+)
+def test_scheduler_addresses_are_refused_or_well_formed(address):
+    from statics.distributed import SCHEMES, check_address
+
+    try:
+        checked = check_address("scheduler", address)
+    except StaticsError:
+        return
+    scheme, _, location = checked.rpartition("://")
+    assert (scheme or "tcp") in SCHEMES and not any(c.isspace() for c in checked)
+    if scheme != "inproc":
+        host, _, port = location.rpartition(":")
+        assert host and 1 <= int(port) <= 65535

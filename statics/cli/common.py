@@ -19,10 +19,10 @@ from typing import Any
 
 from statics import distributed
 from statics.exceptions import InvalidValueError
-from statics.limits import MAX_LOAD, max_workers
+from statics.limits import MAX_LOAD
 from statics.manipulator.budget import BudgetStatus, TorqueBudget
 from statics.pictures.plots import png_path
-from statics.validation import as_int, as_timeout, output_path
+from statics.validation import as_timeout, output_path
 
 #: Exit status: holds, does not hold, bad input, could not decide.
 EXIT_HOLDS, EXIT_DOES_NOT_HOLD, EXIT_BAD_INPUT, EXIT_UNDECIDED = 0, 1, 2, 3
@@ -68,7 +68,7 @@ def check_cluster_options(args: argparse.Namespace) -> None:
     or ``--scheduler`` address, before any input is read or any cluster started."""
     as_timeout("--timeout", args.timeout)
     if args.workers is not None:
-        as_int("--workers", args.workers, 1, max_workers())
+        distributed.check_workers("--workers", args.workers)
     if args.scheduler is not None:
         distributed.check_address("--scheduler", args.scheduler)
 

@@ -100,12 +100,13 @@ def run(args: argparse.Namespace) -> int:
         )
     _summary(result, time.perf_counter() - start, time_s)
     if args.out is not None:
-        print(f"Wrote {write_result_csv(args.out, result, time_s, Q, joints, assembly.model)}")
+        columns = (result, time_s, Q, joints, assembly.model)
+        print(f"Wrote {write_result_csv(args.out, *columns, name='--out')}")
     if args.plot is not None:
         if args.q_file is not None:
-            print(f"Wrote {trajectory_plot(result, args.plot, time_s)}")
+            print(f"Wrote {trajectory_plot(result, args.plot, time_s, name='--plot')}")
         else:
-            print(f"Wrote {workspace_plot(result, args.plot)}")
+            print(f"Wrote {workspace_plot(result, args.plot, name='--plot')}")
     if np.any(result.status == BUDGET_STATUSES.index(BudgetStatus.SOLVER_FAILED)):
         return EXIT_UNDECIDED
     return EXIT_HOLDS if result.ok.all() else EXIT_DOES_NOT_HOLD

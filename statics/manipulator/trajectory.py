@@ -274,6 +274,8 @@ def write_result_csv(
     Q: npt.ArrayLike | None = None,
     joints: Sequence[str] = (),
     model: pin.Model | None = None,
+    *,
+    name: str = "path",
 ) -> Path:
     """A CSV of the sweep: one row per configuration, floats written exactly (``repr``).
 
@@ -281,13 +283,14 @@ def write_result_csv(
     (``model`` names their indices), then :func:`result_columns`. Every argument is
     checked first; the rows are written, a block at a time, to a temporary file that
     is renamed onto ``path`` once complete (:func:`statics.validation.atomic_output`).
+    ``name`` names the path in errors (``--out`` on the command line).
 
     Raises:
         PathError: ``path`` cannot be written (checked first), or the write failed.
         InvalidValueError, ShapeError, NonFiniteError: a bad result, time or ``Q``.
         UnknownNameError: a joint of ``joints`` that is not a one-dof joint of ``model``.
     """
-    target = output_path("path", path)
+    target = output_path(name, path)
     result = check_instance("result", result, Sweep, "a statics.Sweep (statics.sweep(...))")
     columns: dict[str, np.ndarray] = {"index": np.arange(len(result))}
     if time is not None:
@@ -301,7 +304,7 @@ def write_result_csv(
                 raise UnknownNameError("joint", joint, indices)
             columns[f"q:{joint}"] = Q[:, indices[joint]]
     columns |= result_columns(result)
-    with atomic_output("path", target, "w") as stream:
+    with atomic_output(name, target, "w") as stream:
         _write_rows(stream, columns, len(result))
     return target
 

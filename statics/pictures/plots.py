@@ -55,15 +55,18 @@ def _save(figure: Any, name: str, path: Path, dpi: int) -> None:
         figure.savefig(stream, format="png", dpi=dpi)
 
 
-def trajectory_plot(result: Sweep, path: str | Path, time: np.ndarray | None = None) -> Path:
+def trajectory_plot(
+    result: Sweep, path: str | Path, time: np.ndarray | None = None, *, name: str = "path"
+) -> Path:
     """Each joint's utilisation over time, the limit (1) drawn and the binding joint named;
     below it, the capacity over time. ``time`` [s] defaults to the configuration index.
+    ``name`` names the path in errors (``--plot`` on the command line).
 
     Raises:
         PathError: ``path`` is not a writable ``.png`` file name (before drawing), or the
             write failed.
     """
-    target = png_path("path", path)
+    target = png_path(name, path)
     plt = _pyplot()
     t = np.arange(len(result)) if time is None else np.asarray(time)
     with_capacity = result.capacity is not None
@@ -107,21 +110,22 @@ def trajectory_plot(result: Sweep, path: str | Path, time: np.ndarray | None = N
     axes[-1, 0].set_xlabel("time [s]" if time is not None else "configuration")
     figure.tight_layout()
     try:
-        _save(figure, "path", target, 110)
+        _save(figure, name, target, 110)
     finally:
         plt.close(figure)
     return target
 
 
-def workspace_plot(result: Sweep, path: str | Path) -> Path:
+def workspace_plot(result: Sweep, path: str | Path, *, name: str = "path") -> Path:
     """Capacity at each object position: a 3-D scatter and its projections on the
     horizontal (x-y) and two vertical (x-z, y-z) planes, coloured by capacity.
+    ``name`` names the path in errors (``--plot`` on the command line).
 
     Raises:
         PathError: ``path`` is not a writable ``.png`` file name (before drawing), or the
             write failed.
     """
-    target = png_path("path", path)
+    target = png_path(name, path)
     plt = _pyplot()
     if result.capacity is None:
         raise InvalidValueError("result.capacity", None, "a sweep run with capacity=True")
@@ -142,7 +146,7 @@ def workspace_plot(result: Sweep, path: str | Path) -> Path:
     figure.suptitle(f"{result.robot}: capacity over {len(result)} configurations")
     figure.subplots_adjust(hspace=0.35, wspace=0.3)
     try:
-        _save(figure, "path", target, 100)
+        _save(figure, name, target, 100)
     finally:
         plt.close(figure)
     return target
