@@ -117,11 +117,30 @@ class Recipe:
     check: Callable[[str, Any], object] | None = None
 
     def __call__(self) -> Any:
-        """What ``build()`` returns, checked."""
+        """What ``build()`` returns, checked. A refused object is named in the error by its
+        description only: the error travels back from a worker, a robot with its meshes
+        would travel with it."""
         obj = self.build()
-        if self.check is not None:
+        if self.check is None:
+            return obj
+        try:
             self.check(f"the object built by recipe {describe(self.build)}", obj)
-        return obj
+        except InvalidValueError as error:
+            refused = error
+        else:
+            return obj
+        # Raised outside the handler, so that the refused object is not its context either.
+        raise InvalidValueError(refused.name, _Described(obj), refused.allowed)
+
+
+class _Described:
+    """A value shown in an error message by its description alone (it pickles small)."""
+
+    def __init__(self, value: object) -> None:
+        self.text = describe(value)
+
+    def __repr__(self) -> str:
+        return self.text
 
 
 def _pickled(recipe: object) -> bytes:

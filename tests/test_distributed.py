@@ -118,3 +118,170 @@ def test_evaluate_command_on_local_workers_equals_the_serial_command(tmp_path, c
     assert 0 < sum(a["force_closure"]) < 150  # both verdicts occur
     assert main([*common, "--workers", "0"]) == 2
     assert "workers" in capsys.readouterr().err
+
+
+# --- recipes, clients and schedulers that are not what they should be ---------------------
+
+import socket  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import textwrap  # noqa: E402
+import threading  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from statics.cli.main import main  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _not_a_robot() -> dict[str, int]:
+    return {"model": 3}
+
+
+def _another_robot() -> robots.Assembly:
+    return robots.load("panda")
+
+
+def test_recipes_that_build_no_robot_or_another_are_typed_errors_from_the_workers(
+    assemblies, client
+):
+    """What a recipe builds is checked where it is built, and the typed error comes back;
+    a lambda (pickled by value by Dask's cloudpickle) is a valid recipe."""
+    assembly = assemblies["allegro"]
+    Q = np.tile(assembly.q_grasp, (4, 1))
+    serial = statics.sweep(assembly, Q, chunk_size=2)
+    remote = statics.sweep(
+        assembly, Q, chunk_size=2, client=client, recipe=lambda: robots.load("allegro")
+    )
+    np.testing.assert_array_equal(remote.utilisation, serial.utilisation)
+    cases = {
+        _not_a_robot: "a robot with a pinocchio model",
+        _another_robot: "this is another one",
+        functools.partial(robots.load, "nope"): "unknown robot .*'nope'",
+    }
+    for recipe, message in cases.items():
+        with pytest.raises(statics.StaticsError, match=message) as error:
+            statics.sweep(assembly, Q, chunk_size=2, client=client, recipe=recipe)
+        assert "\n" not in str(error.value)
+    with pytest.raises(statics.InvalidValueError, match="cannot be pickled"):
+        statics.sweep(
+            assembly, Q, client=client, recipe=functools.partial(robots.load, threading.Lock())
+        )
+
+
+@pytest.mark.slow
+def test_a_recipe_defined_in_the_users_script_works_on_a_cluster(tmp_path):
+    """A module-level function of the user's own script (``__main__``, which Dask pickles by
+    value) builds the robot on a one-worker LocalCluster; the arrays are the serial ones."""
+    script = tmp_path / "my_sweep.py"
+    script.write_text(
+        textwrap.dedent(
+            """
+            import numpy as np
+            import robots
+            import statics
+            from distributed import Client, LocalCluster
+
+
+            def build():
+                return robots.load("allegro")
+
+
+            if __name__ == "__main__":
+                robot = build()
+                Q = np.tile(robot.q_grasp, (6, 1))
+                Q[:, 1] += np.linspace(0.0, 0.1, 6)
+                cluster = LocalCluster(
+                    n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+                )
+                with cluster, Client(cluster) as client:
+                    remote = statics.sweep(robot, Q, chunk_size=2, client=client, recipe=build)
+                    builds = sum(client.run(statics.distributed.worker_builds).values())
+                serial = statics.sweep(robot, Q, chunk_size=2)
+                same = all(
+                    np.array_equal(getattr(remote, name), getattr(serial, name))
+                    for name in ("status", "utilisation", "capacity", "friction_utilisation")
+                )
+                print("same", same, "builds", builds)
+            """
+        )
+    )
+    done = subprocess.run(
+        [sys.executable, str(script)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "same True builds 1" in done.stdout, done.stdout + done.stderr[-3000:]
+
+
+@pytest.fixture
+def silent_port():
+    """A loopback port that accepts connections and never answers (closed after)."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    accepted: list[socket.socket] = []
+    stop = threading.Event()
+
+    def serve() -> None:
+        server.settimeout(0.1)
+        while not stop.is_set():
+            try:
+                accepted.append(server.accept()[0])
+            except OSError:
+                continue
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    yield server.getsockname()[1]
+    stop.set()
+    thread.join(5)
+    for connection in accepted:
+        connection.close()
+    server.close()
+
+
+@pytest.mark.slow
+def test_a_scheduler_that_accepts_and_never_answers_times_out(silent_port, capsys):
+    address = f"tcp://127.0.0.1:{silent_port}"
+    started = time.monotonic()
+    with pytest.raises(statics.InvalidValueError, match="gave no Dask handshake within 1 s"):
+        distributed.connect(address, timeout=1.0)
+    assert time.monotonic() - started < 10.0
+    for command in ("evaluate", "sweep"):
+        argv = [command, "--no-progress", "--scheduler", address, "--timeout", "1"]
+        status = main([*argv, *(["--samples", "2"] if command == "sweep" else [])])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert status == 2 and len(err) == 1 and "within 1 s" in err[0], err
+
+
+def test_both_commands_wait_10_s_for_a_scheduler_by_default():
+    from statics.cli.parser import build_parsers
+
+    _, parsers = build_parsers()
+    for command in ("evaluate", "sweep"):
+        extra = ["--samples", "2"] if command == "sweep" else []
+        args = parsers[command].parse_args(["--scheduler", "tcp://h:1", *extra])
+        assert args.timeout == distributed.DEFAULT_SCHEDULER_TIMEOUT == 10.0
+
+
+def test_a_scheduler_without_workers_and_a_closed_client_are_refused(assemblies):
+    assembly = assemblies["allegro"]
+    recipe = functools.partial(robots.load, "allegro")
+    empty = distributed_module.LocalCluster(n_workers=0, processes=True, dashboard_address=None)
+    try:
+        with pytest.raises(statics.InvalidValueError, match="none joined within 1 s"):
+            distributed.connect(empty.scheduler_address, timeout=1.0)
+        client = distributed_module.Client(empty)
+        with pytest.raises(statics.InvalidValueError, match=r"none joined within 0\.5 s"):
+            distributed.check_client(client, timeout=0.5)
+        client.close()
+        with pytest.raises(statics.InvalidValueError, match="closed"):
+            statics.sweep(assembly, assembly.q_grasp[None], client=client, recipe=recipe)
+    finally:
+        empty.close()

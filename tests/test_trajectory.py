@@ -186,3 +186,80 @@ def test_workspace_samples_are_within_limits_and_collision_free(assemblies):
     np.testing.assert_array_equal(again.Q, samples.Q)
     with pytest.raises(statics.UnknownNameError, match="elbow_joint"):
         sample_configurations(model, assembly.collision_model, assembly.q_grasp, ["elbow"], 5)
+
+
+def test_csv_rows_are_read_in_blocks_and_a_bad_row_is_named_across_them(assemblies, tmp_path):
+    """25,000 rows span three parsing blocks: every value comes back, and a NaN in the third
+    block, or a word in the second, is named by its own row (1 = the header)."""
+    assembly = assemblies[ROBOT]
+    values = np.linspace(0.3, 1.9, 25_000)
+    lines = ["elbow_joint"] + [repr(float(v)) for v in values]
+    path = write(tmp_path, "\n".join(lines) + "\n")
+    trajectory = read_trajectory(path, assembly.model, assembly.q_grasp)
+    elbow = assembly.model.idx_qs[assembly.model.getJointId("elbow_joint")]
+    np.testing.assert_array_equal(trajectory.Q[:, elbow], values)
+    for row, bad, match in ((22_001, "nan", "NaN"), (10_002, "abc", "not a number")):
+        broken = list(lines)
+        broken[row - 1] = bad
+        with pytest.raises(FileFormatError, match=match) as error:
+            read_trajectory(write(tmp_path, "\n".join(broken) + "\n"), assembly.model, [0] * 22)
+        assert error.value.row == row
+
+
+def test_npy_of_integers_and_float32_read_as_floats(assemblies, tmp_path):
+    assembly = assemblies[ROBOT]
+    Q = np.tile(np.round(assembly.q_grasp), (2, 1))
+    for dtype in (np.int16, np.float32):
+        np.save(tmp_path / "q.npy", Q.astype(dtype))
+        read = read_trajectory(tmp_path / "q.npy", assembly.model, assembly.q_grasp).Q
+        np.testing.assert_array_equal(read, Q.astype(dtype).astype(float))
+        assert read.dtype == float
+
+
+def test_trajectory_files_are_checked_before_they_are_opened(assemblies, tmp_path):
+    """A pipe with no writer would block ``open`` for ever: it is refused first, as are a
+    device and a directory."""
+    import os
+
+    assembly = assemblies[ROBOT]
+    os.mkfifo(tmp_path / "q.csv")
+    (tmp_path / "d.npy").mkdir()
+    for path in (tmp_path / "q.csv", "/dev/zero", tmp_path / "d.npy"):
+        with pytest.raises(statics.PathError, match="not a regular file"):
+            read_trajectory(path, assembly.model, assembly.q_grasp)
+
+
+def test_result_csv_and_plots_replace_a_file_whole_and_leave_nothing_else(small_sweep, tmp_path):
+    _, result = small_sweep
+    for name, write_it in (
+        ("r.csv", lambda p: write_result_csv(p, result)),
+        ("t.png", lambda p: trajectory_plot(result, p)),
+        ("w.png", lambda p: workspace_plot(result, p)),
+    ):
+        target = tmp_path / name
+        target.write_bytes(b"old")
+        assert write_it(target) == target
+        data = target.read_bytes()
+        assert data != b"old" and (name.endswith(".csv") or data[:8] == b"\x89PNG\r\n\x1a\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "t.png", "w.png"]
+    assert len(read_result_csv(tmp_path / "r.csv")["index"]) == len(result)
+    with pytest.raises(statics.PathError, match=r"NAME\.png"):
+        trajectory_plot(result, tmp_path / "plot")  # matplotlib would have written plot.png
+    with pytest.raises(statics.PathError, match="is a directory"):
+        write_result_csv(tmp_path, result)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "t.png", "w.png"]
+
+
+def test_sweep_command_replaces_its_outputs_and_refuses_bad_ones_before_the_work(tmp_path, capsys):
+    q_file = write(tmp_path, "time,elbow_joint\n0,1.0\n0.5,1.2\n")
+    out, plot = tmp_path / "r.csv", tmp_path / "r.png"
+    out.write_text("old\n")
+    common = ["sweep", "--q-file", str(q_file), "--no-progress"]
+    assert main([*common, "--out", str(out), "--plot", str(plot)]) in (0, 1)
+    assert len(read_result_csv(out)["index"]) == 2 and not_blank(plot)
+    capsys.readouterr()
+    for bad in (["--plot", str(tmp_path)], ["--out", str(q_file)], ["--plot", str(out)]):
+        assert main([*common, "--out", str(out), *bad]) == 2
+        err = capsys.readouterr()
+        assert len(err.err.strip().splitlines()) == 1 and "configurations in" not in err.out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["q.csv", "r.csv", "r.png"]
