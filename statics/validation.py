@@ -240,7 +240,22 @@ def check_instance(name: str, value: object, kind: type | tuple[type, ...], what
 def _path(name: str, path: object) -> Path:
     if not isinstance(path, (str, os.PathLike)) or not str(path):
         raise PathError(name, path, "expected a file path (str or os.PathLike)")
-    return Path(path)
+    try:
+        checked = Path(path)
+    except TypeError:  # a PathLike of bytes
+        raise PathError(name, path, "expected a file path (str or os.PathLike)") from None
+    if "\0" in str(checked):
+        raise PathError(name, checked, "a path holds no NUL character")
+    return checked
+
+
+@contextlib.contextmanager
+def _os_errors(name: str, path: Path) -> Iterator[None]:
+    """OSError of a check (a name too long, a loop of links...) as a PathError."""
+    try:
+        yield
+    except OSError as error:
+        raise PathError(name, path, f"cannot use it ({error.strerror or error})") from None
 
 
 def input_file(name: str, path: object, max_bytes: int | None = None) -> Path:
@@ -252,6 +267,11 @@ def input_file(name: str, path: object, max_bytes: int | None = None) -> Path:
         ResourceLimitError: larger than ``max_bytes``.
     """
     path = _path(name, path)
+    with _os_errors(name, path):
+        return _input_file(name, path, max_bytes)
+
+
+def _input_file(name: str, path: Path, max_bytes: int | None) -> Path:
     if not path.exists():
         raise PathError(name, path, "no such file")
     if not path.is_file():
@@ -282,6 +302,11 @@ def output_path(name: str, path: object) -> Path:
     path = _path(name, path)
     if os.path.abspath(path) == os.devnull:
         return path
+    with _os_errors(name, path):
+        return _output_path(name, path)
+
+
+def _output_path(name: str, path: Path) -> Path:
     folder = path.parent
     if path.is_dir():
         raise PathError(name, path, "is a directory; give a file name")
@@ -338,7 +363,7 @@ def _atomic_output(name: str, path: Path, mode: str) -> Iterator[IO[Any]]:
         return
     try:
         descriptor, temporary = tempfile.mkstemp(
-            dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"
+            dir=path.parent, prefix=f".{path.name[:200]}.", suffix=".tmp"
         )
     except OSError as error:
         raise PathError(name, path, f"cannot write it ({error.strerror or error})") from None

@@ -863,6 +863,20 @@ SWEEP_TYPED: dict[str, Callable[[robots.Assembly, dict[str, Path]], object]] = {
             "lying.npy",
         )
     },
+    "read_trajectory NUL in the path": lambda h, f: read_trajectory("q\0.csv", h.model, h.q_grasp),
+    "read_trajectory a 300-character name": lambda h, f: read_trajectory(
+        f["root"] / ("q" * 300 + ".csv"), h.model, h.q_grasp
+    ),
+    "read_trajectory a folder of 300 characters": lambda h, f: read_trajectory(
+        f["root"] / ("d" * 300) / "q.csv", h.model, h.q_grasp
+    ),
+    "write_result_csv NUL in the path": lambda h, f: write_result_csv("r\0.csv", _tiny(h)),
+    "write_result_csv a 300-character name": lambda h, f: write_result_csv(
+        f["root"] / ("r" * 300 + ".csv"), _tiny(h)
+    ),
+    "trajectory_plot a 300-character name": lambda h, f: trajectory_plot(
+        _tiny(h), f["root"] / ("p" * 300 + ".png")
+    ),
     "sweep of a trajectory outside the limits": lambda h, f: statics.sweep(
         h, _read(f, "outside.csv", h).Q
     ),
@@ -1035,6 +1049,7 @@ SWEEP_CORRECT: dict[str, Callable[[robots.Assembly, dict[str, Path]], bool]] = {
     "map_chunks here keeps the order": lambda h, f: (
         list(dist.map_chunks(slice, [(1,), (2,)], local=0)) == [slice(0, 1), slice(0, 2)]
     ),
+    "write_result_csv to a 250-character name": lambda h, f: _long_name(f, h),
     "write_result_csv to os.devnull": lambda h, f: (
         str(write_result_csv("/dev/null", _tiny(h))) == "/dev/null"
     ),
@@ -1046,6 +1061,15 @@ class _Counter:
 
     def __call__(self) -> object:
         return object()
+
+
+def _long_name(f: dict[str, Path], h: robots.Assembly) -> bool:
+    """A name of 250 characters (the most a folder takes is 255): written, and its
+    temporary file's longer name did not stand in the way."""
+    path = write_result_csv(f["root"] / ("n" * 246 + ".csv"), _tiny(h))
+    written = len(read_result_csv(path)["index"]) == 2
+    path.unlink()
+    return written
 
 
 def _bom(f: dict[str, Path]) -> Path:
@@ -1101,6 +1125,8 @@ def _sweep_cli_cases(f: dict[str, Path]) -> dict[str, list[str]]:
         "--out /dev/full": [*base, "--out", "/dev/full"],
         "--out FIFO": [*base, "--out", str(f["fifo.csv"])],
         "--out onto --q-file": [*base, "--out", good],
+        "--out a 300-character name": [*base, "--out", str(root / ("o" * 300 + ".csv"))],
+        "--q-file a 300-character name": ["sweep", "--q-file", str(root / ("q" * 300))],
         "--plot folder": [*base, "--plot", str(f["folder.csv"])],
         "--plot without .png": [*base, "--plot", str(root / "plot")],
         "--plot .pdf": [*base, "--plot", str(root / "plot.pdf")],
