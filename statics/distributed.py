@@ -49,8 +49,18 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from statics.exceptions import InvalidValueError, MissingDependencyError, describe
-from statics.limits import DEFAULT_SCHEDULER_TIMEOUT, MAX_WORKERS_PER_CORE, max_workers
+from statics.exceptions import (
+    InvalidValueError,
+    MissingDependencyError,
+    ResourceLimitError,
+    describe,
+)
+from statics.limits import (
+    DEFAULT_SCHEDULER_TIMEOUT,
+    MAX_CHUNKS,
+    MAX_WORKERS_PER_CORE,
+    max_workers,
+)
 from statics.validation import as_flag, as_int, as_timeout
 
 #: Items per chunk unless told otherwise.
@@ -93,9 +103,22 @@ def check_chunk_size(chunk_size: int) -> int:
 
 
 def chunk_slices(n: int, chunk_size: int) -> list[slice]:
-    """Consecutive slices of at most ``chunk_size`` covering ``range(n)``."""
+    """Consecutive slices of at most ``chunk_size`` covering ``range(n)``.
+
+    Raises:
+        InvalidValueError: ``n`` not an integer >= 0, a bad ``chunk_size``.
+        ResourceLimitError: more than :data:`~statics.limits.MAX_CHUNKS` chunks.
+    """
     size = check_chunk_size(chunk_size)
     count = as_int("n", n, 0)
+    chunks = -(-count // size)
+    if chunks > MAX_CHUNKS:
+        raise ResourceLimitError(
+            "chunk_size",
+            size,
+            f"at least {-(-count // MAX_CHUNKS)} for {count} items: at most {MAX_CHUNKS} "
+            f"chunks (each is a task), not {chunks}",
+        )
     return [slice(start, min(start + size, count)) for start in range(0, count, size)]
 
 

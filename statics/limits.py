@@ -68,6 +68,14 @@ MAX_SWEEP_BYTES = 2 * 1024**3
 #: 30 kB were measured per configuration of ur5_allegro (22 joints, 4 soft fingers).
 SWEEP_WORK_BYTES = 128
 
+#: Largest number of chunks of one batch (sweep or grasp evaluation): each is a task (on
+#: a cluster a millisecond or so of scheduling) with its slice and size kept until the end;
+#: 10 million tasks would spend hours in overhead alone. Use larger chunks.
+MAX_CHUNKS = 10_000_000
+
+#: Bytes kept per chunk of a batch until it ends (its slice, its size, its task).
+CHUNK_BYTES = 200
+
 #: Bytes of the object placement kept per configuration with ``replace_each`` (a
 #: ``HeldObject`` with its contacts: about 7 kB were measured with four fingertips).
 SWEEP_PLACEMENT_BYTES = 2_500
@@ -104,13 +112,21 @@ def sweep_bytes(
     and its results (status, utilisation and binding joints (nv), margin, capacity,
     friction use and binding contacts (k), object pose: ``118 + 9 nv + 9 k``), the
     placement with ``replace_each``; and for the configurations of one chunk the
-    intermediates (:data:`SWEEP_WORK_BYTES` per joint and force component)."""
-    n, m = int(configurations), int(contacts) * int(dim)
+    intermediates (:data:`SWEEP_WORK_BYTES` per joint and force component); and
+    :data:`CHUNK_BYTES` per chunk."""
+    n, m, size = int(configurations), int(contacts) * int(dim), int(chunk_size)
     row = 8 * int(nq) + 118 + 9 * int(nv) + 9 * int(contacts)
     if replace_each:
         row += SWEEP_PLACEMENT_BYTES * int(contacts)
     work = SWEEP_WORK_BYTES * int(nv) * (m + 1)
-    return n * row + min(n, int(chunk_size)) * work
+    return n * row + min(n, size) * work + -(-n // size) * CHUNK_BYTES
+
+
+def evaluation_bytes(grasps: int, chunk_size: int) -> int:
+    """Bytes the gathered results of a chunked grasp evaluation hold for ``grasps`` grasps:
+    per grasp its verdict, status code and status, epsilon, sigma_min, isotropy and
+    length (50), and :data:`CHUNK_BYTES` per chunk."""
+    return 50 * int(grasps) + -(-int(grasps) // int(chunk_size)) * CHUNK_BYTES
 
 
 def max_workers() -> int:

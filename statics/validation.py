@@ -38,6 +38,7 @@ from statics.exceptions import (
     PathError,
     ResourceLimitError,
     ShapeError,
+    describe,
 )
 from statics.limits import (
     MAX_SCHEDULER_TIMEOUT,
@@ -238,7 +239,9 @@ def check_instance(name: str, value: object, kind: type | tuple[type, ...], what
 
 
 def _path(name: str, path: object) -> Path:
-    if not isinstance(path, (str, os.PathLike)) or not str(path):
+    if not isinstance(path, (str, os.PathLike)):  # shown by a short description
+        raise PathError(name, describe(path), "expected a file path (str or os.PathLike)")
+    if not str(path):
         raise PathError(name, path, "expected a file path (str or os.PathLike)")
     try:
         checked = Path(path)

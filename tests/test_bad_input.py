@@ -767,6 +767,14 @@ SWEEP_TYPED: dict[str, Callable[[robots.Assembly, dict[str, Path]], object]] = {
     "chunk_slices n -1": lambda h, f: dist.chunk_slices(-1, 4),
     "chunk_slices n 'x'": lambda h, f: dist.chunk_slices("x", 4),
     "chunk_slices size 0": lambda h, f: dist.chunk_slices(4, 0),
+    "chunk_slices 10^20 chunks": lambda h, f: dist.chunk_slices(10**20, 1),
+    "sweep 10^9 configurations in chunks of 1": lambda h, f: _sweep(
+        h, np.broadcast_to(h.q_grasp, (10**9, 16)), chunk_size=1
+    ),
+    "chunked 10^8 grasps": lambda h, f: statics.evaluate_grasps_chunked(
+        np.broadcast_to(np.eye(3)[:2][None], (10**8, 2, 3)),
+        np.broadcast_to(np.eye(3)[:2][None], (10**8, 2, 3)),
+    ),
     "check_recipe None": lambda h, f: dist.check_recipe(None),
     "check_recipe needs arguments": lambda h, f: dist.check_recipe(lambda a, b: a),
     "built of an unpicklable recipe": lambda h, f: dist.built(_lock_recipe()),

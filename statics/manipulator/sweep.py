@@ -466,17 +466,18 @@ def _checked_recipe(robot: Robot, client: Any, recipe: object) -> Recipe | None:
     return check_recipe(recipe, same_robot)
 
 
-def _check_configurations(
-    robot: Robot, setup: _Setup, Q: np.ndarray, slices: list[slice], chunk_size: int
-) -> None:
-    """Refuse a sweep too large for the memory, then any bad configuration (the first,
-    chunk by chunk: a memory-mapped ``Q`` is read a chunk at a time), before any work."""
+def _checked_chunks(robot: Robot, setup: _Setup, Q: np.ndarray, chunk_size: int) -> list[slice]:
+    """The chunks of ``Q``, after refusing a sweep too large for the memory, then any bad
+    configuration (the first, chunk by chunk: a memory-mapped ``Q`` is read a chunk at a
+    time), before any work."""
     model = robot.model
     contacts, dim = len(setup.held.contacts), setup.options.model.dim
     sizes = (model.nq, model.nv, contacts, dim, chunk_size, setup.replace_each)
     check_sweep_size("Q", len(Q), *sizes)
+    slices = chunk_slices(len(Q), chunk_size)
     for rows in slices:
         _checked(model, Q, rows, not setup.options.allow_outside_limits)
+    return slices
 
 
 def sweep(
@@ -536,8 +537,7 @@ def sweep(
         raise InvalidValueError("Q", Q.shape, f"at least one configuration (N >= 1, {nq})")
     checked_recipe = _checked_recipe(robot, client, recipe)
     setup = _setup(robot, as_array("Q[0]", Q[0], (nq,)), held, options, replace_each, capacity)
-    slices = chunk_slices(len(Q), size)
-    _check_configurations(robot, setup, Q, slices, size)
+    slices = _checked_chunks(robot, setup, Q, size)
     within_limits = not options.allow_outside_limits
     chunks = ((setup, _checked(robot.model, Q, s, within_limits)) for s in slices)
     results = map_chunks(

@@ -20,13 +20,14 @@ from statics.analysis.quality.metrics import (
 from statics.analysis.quality.results import BatchQuality, QualityStatus
 from statics.distributed import (
     DEFAULT_CHUNK_SIZE,
+    check_chunk_size,
     check_client,
     chunk_slices,
     map_chunks,
     progress_bar,
 )
 from statics.exceptions import InvalidValueError, ResourceLimitError, ShapeError
-from statics.limits import MAX_BATCH_BYTES, MAX_CONTACTS, batch_bytes
+from statics.limits import MAX_BATCH_BYTES, MAX_CONTACTS, batch_bytes, evaluation_bytes
 from statics.model.cones import DEFAULT_EDGES, ConeApproximation, polyhedral_cone
 from statics.model.contacts import ContactModel, tangent_frames
 from statics.model.spatial import wrench_adjoints
@@ -188,8 +189,17 @@ def evaluate_grasps_chunked(
     if length is not None:
         check_length(length)
     progress = as_flag("progress", progress)
-    slices = chunk_slices(shape[0], chunk_size)
-    check_batch_size(min(shape[0], slices[0].stop), shape[1], int(edges))
+    size = check_chunk_size(chunk_size)
+    check_batch_size(min(shape[0], size), shape[1], int(edges))
+    if evaluation_bytes(shape[0], size) > MAX_BATCH_BYTES:
+        most = MAX_BATCH_BYTES // evaluation_bytes(1, 1)
+        raise ResourceLimitError(
+            "number of grasps",
+            shape[0],
+            f"at most about {most} grasps in one call (their results are kept in memory); "
+            "evaluate them in parts",
+        )
+    slices = chunk_slices(shape[0], size)
     for part in slices:
         as_array(f"points[{part.start}:{part.stop}]", points[part], (None, None, 3))
         as_array(f"normals[{part.start}:{part.stop}]", normals[part], (None, None, 3))
