@@ -192,7 +192,7 @@ def evaluate_grasps_chunked(
     size = check_chunk_size(chunk_size)
     check_batch_size(min(shape[0], size), shape[1], int(edges))
     if evaluation_bytes(shape[0], size) > MAX_BATCH_BYTES:
-        most = MAX_BATCH_BYTES // evaluation_bytes(1, 1)
+        most = int(MAX_BATCH_BYTES / (evaluation_bytes(10**6, size) / 10**6))
         raise ResourceLimitError(
             "number of grasps",
             shape[0],
