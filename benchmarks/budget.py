@@ -1,148 +1,93 @@
-"""4. Torque budget per configuration, against the raw cost of the calls it makes.
+"""4. Torque budget per configuration, side by side with the scripts a user would write instead.
 
-``statics.torque_budget(robot, q)`` (0.3 kg sphere or cube, soft fingers,
-8-edge cones, capacity search included) at the assembly's grasp and at arm
-poses around it (hand joints unchanged), split by its own ``timings``.
+``statics.torque_budget(robot, q, held)`` with the default options (0.3 kg sphere
+or cube from ``robot.place_object(q)``, soft fingers, 8-edge inner cones of
+``mu / 2`` and ``gamma / 2``, min-norm forces, capacity included) at the assembly's
+grasp and at arm poses around it (hand joints unchanged), on ur5_allegro and panda.
+Every method gets the same inputs (q and the placed object, made beforehand);
+``torque_budget(robot, q)`` places the object itself.
 
-The floor: while one budget runs (after a first one in the same thread,
-which creates the thread's ``pin.Data``), every Pinocchio call it makes
-(``createData`` if it ever does, ``framesForwardKinematics``, ``computeJointJacobians``,
-``updateFramePlacements``, ``getFrameJacobian``, ``computeGeneralizedGravity``,
-and the ``SE3`` products, inverses and adjoints; not the ``SE3`` constructors)
-every PIQP call (``setup``, ``update``, ``solve``) and every LAPACK call of
-the certificates that make the forces and the capacity exact optima
-(``numpy.linalg.solve``, LAPACK's ``dgesv`` and ``dgeqp3``) is recorded with its arguments
-(the functions are wrapped while that one budget runs, then restored);
-replaying those calls bare is the cost of the work itself. The replay must
-reproduce the recorded outputs (Pinocchio's arrays, PIQP's solutions, the
-solves' results) to 1e-12 before it is timed. ``total / floor`` is how much
-the Python layer (validation, placement, the certificates' checks, result
-objects) adds. ``held given``
-times the budget with the object placement (``robot.place_object(q)``,
-robots package) computed beforehand.
+The peers (:mod:`benchmarks.peers`) compute the same min-norm forces, joint torques
+and capacity from the same inputs: a Pinocchio + cvxpy (Clarabel) script rebuilt
+per configuration and one with cvxpy ``Parameter``s; a Drake script
+(``MultibodyPlant`` from the same URDFs, ``MathematicalProgram`` + ``Solve``)
+rebuilt per configuration and one whose programs are built once and updated. Drake
+is optional: without it the tables say so. Before anything is timed, Drake's
+``g(q)``, contact Jacobians, grasp maps and contact poses are compared with
+Pinocchio's (to 1e-9), and every method's answers with the library's (forces
+relative to max(1 N, largest force), torques relative to max(1 N m, largest
+torque), capacity relative: 1e-5); a disagreement stops the run.
 
-Three parts of that Python layer are timed on their own, each checked against
-what the budget made: its input checks (the object given), the object
-placement, and building the result object from a budget's fields. The floor is
-information (what the Python layer adds to the calls it makes), not a target.
+Steps: the budget's own ``timings`` (inputs, placement, kinematics, grasp, forces,
+capacity), the peers' (kinematics, program build or update, cvxpy's compilation,
+solve), medians per call.
+
+The floor (information, not a target): while one budget runs (after a first one in
+the same thread, which creates the thread's ``pin.Data``), every Pinocchio call it
+makes (``framesForwardKinematics``, ``computeJointJacobians``,
+``updateFramePlacements``, ``getFrameJacobian``, ``computeGeneralizedGravity``, the
+``SE3`` products, inverses and adjoints; not the constructors), every PIQP call
+(``setup``, ``update``, ``solve``) and every LAPACK call of its certificates
+(``numpy.linalg.solve``, ``dgesv``, ``dgeqp3``) is recorded
+(:mod:`benchmarks.recording`) and replayed bare; the replay must reproduce the
+recorded outputs to 1e-12 before it is timed.
 """
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
+import os
 from collections import Counter
-from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
-import piqp
-import scipy.linalg.lapack
 
 import robots
-from benchmarks.report import Report, doc_body, format_time, measured_dict, spread, table
-from benchmarks.timing import FULL, QUICK, Method, time_methods
-from statics import HeldObject, TorqueBudget, torque_budget
-from statics.manipulator.budget import BudgetOptions, steps
+import robots.spec
+from benchmarks.peers import cvxpy_script, drake_script
+from benchmarks.peers.script import (
+    KINEMATICS_TOLERANCE,
+    TOLERANCE,
+    Answer,
+    Design,
+    Job,
+    answer_error,
+)
+from benchmarks.recording import (
+    LAPACK_CALLS,
+    PINOCCHIO_CALLS,
+    PIQP_CALLS,
+    Call,
+    piqp_solvers,
+    recording,
+    replay,
+    replay_error,
+)
+from benchmarks.report import (
+    Rendered,
+    Target,
+    doc_body,
+    format_time,
+    measured_dict,
+    measured_from_dict,
+    spread,
+    table,
+)
+from benchmarks.timing import FULL, QUICK, AnswerMismatch, Method, time_methods
+from statics import BudgetOptions, HeldObject, torque_budget
 
+TITLE = "4. Torque budget"
 #: The robots timed.
 ROBOTS = ("ur5_allegro", "panda")
 #: Largest difference allowed between replayed and recorded outputs.
-TOLERANCE = 1e-12
-#: The calls recorded: (owner, attribute).
-PINOCCHIO_CALLS = [
-    (pin.Model, "createData"),
-    *(
-        (pin, name)
-        for name in (
-            "framesForwardKinematics",
-            "computeJointJacobians",
-            "updateFramePlacements",
-            "getFrameJacobian",
-            "computeGeneralizedGravity",
-        )
-    ),
-    *(
-        (pin.SE3, name)
-        for name in ("__mul__", "act", "actInv", "inverse", "toActionMatrix", "toDualActionMatrix")
-    ),
-]
-PIQP_CALLS = [
-    (solver, name)
-    for solver in (piqp.DenseSolver, piqp.SparseSolver)
-    for name in ("setup", "update", "solve")
-]
-LAPACK_CALLS = [(np.linalg, "solve"), *((scipy.linalg.lapack, f) for f in ("dgesv", "dgeqp3"))]
-STEPS = ("inputs", "placement", "kinematics", "grasp", "forces", "capacity", "total")
-
-
-@dataclass(frozen=True)
-class Call:
-    """One recorded call and its array output (None if it returned none)."""
-
-    name: str
-    fn: Callable[..., Any]
-    args: tuple[Any, ...]
-    kwargs: dict[str, Any]
-    output: np.ndarray | None
-
-
-@contextlib.contextmanager
-def recording(targets: Sequence[tuple[Any, str]]) -> Iterator[list[Call]]:
-    """Record every call of the ``(owner, attribute)`` functions or methods while inside."""
-    calls: list[Call] = []
-    saved = [(owner, name, getattr(owner, name)) for owner, name in targets]
-
-    def recorder(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
-        def record(*args: Any, **kwargs: Any) -> Any:
-            result = fn(*args, **kwargs)
-            calls.append(Call(name, fn, args, kwargs, array_output(result)))
-            return result
-
-        return record
-
-    for owner, name, fn in saved:
-        setattr(owner, name, recorder(name, fn))
-    try:
-        yield calls
-    finally:
-        for owner, name, fn in saved:
-            setattr(owner, name, fn)
-
-
-def array_output(result: Any) -> np.ndarray | None:
-    """A copy of an array result, or of the first of a tuple (LAPACK's factors); PIQP's
-    solutions are read from the solvers instead."""
-    if isinstance(result, tuple) and result:
-        result = result[0]
-    return result.copy() if isinstance(result, np.ndarray) else None
-
-
-def replay(calls: Sequence[Call]) -> None:
-    """Make the recorded calls again, with the same arguments."""
-    for call in calls:
-        call.fn(*call.args, **call.kwargs)
-
-
-def replay_error(calls: Sequence[Call], solutions: Sequence[np.ndarray]) -> float:
-    """Replay, then the largest difference from the recorded outputs and PIQP solutions."""
-    errors = [0.0]
-    for call in calls:
-        output = array_output(call.fn(*call.args, **call.kwargs))
-        if call.output is not None and output is not None:
-            errors.append(float(np.max(np.abs(output - call.output), initial=0.0)))
-    for solver, x in zip(piqp_solvers(calls), solutions):
-        errors.append(float(np.max(np.abs(solver.result.x - x))))
-    return max(errors)
-
-
-def piqp_solvers(calls: Sequence[Call]) -> list[Any]:
-    """The PIQP solver objects of the recorded calls, in order of first use."""
-    kinds = (piqp.DenseSolver, piqp.SparseSolver)
-    solves = [c.args[0] for c in calls if c.name == "solve" and isinstance(c.args[0], kinds)]
-    return list(dict.fromkeys(solves))
+FLOOR_TOLERANCE = 1e-12
+#: The budget's steps (its ``timings``).
+STEPS = ("inputs", "placement", "kinematics", "grasp", "forces", "capacity")
+BUDGET = "torque_budget(robot, q, held)"
+BUDGET_PLACING = "torque_budget(robot, q) (places the object)"
+DRAKE_REBUILT = drake_script.DrakeRebuilt.name
+#: The target: the budget's time over Drake's, rebuilt per configuration.
+DRAKE_GOAL = 0.5
 
 
 def configurations(robot: robots.Assembly, count: int) -> list[np.ndarray]:
@@ -163,142 +108,201 @@ def configurations(robot: robots.Assembly, count: int) -> list[np.ndarray]:
     return qs
 
 
-@dataclass(frozen=True)
-class Recorded:
-    """One budget's recorded calls and what it computed."""
+def record_budget(robot: robots.Assembly, q: np.ndarray, held: HeldObject) -> list[list[Call]]:
+    """One budget's Pinocchio, PIQP and LAPACK calls, and its PIQP solutions.
 
-    tau: np.ndarray
-    pinocchio: list[Call]
-    piqp: list[Call]
-    lapack: list[Call]
-    solutions: list[np.ndarray]
-
-
-def record_budget(robot: robots.Assembly, q: np.ndarray) -> Recorded:
-    """Run one budget while recording its Pinocchio, PIQP and LAPACK calls.
-
-    A budget runs once before, so that what is recorded is what every later
-    budget of this thread makes (its ``pin.Data`` exists by then).
+    A budget runs once before, so that what is recorded is what every later budget
+    of this thread makes (its ``pin.Data`` exists by then).
     """
-    torque_budget(robot, q)
+    torque_budget(robot, q, held)
     with (
         recording(PINOCCHIO_CALLS) as pin_calls,
         recording(PIQP_CALLS) as piqp_calls,
         recording(LAPACK_CALLS) as lapack_calls,
     ):
-        b = torque_budget(robot, q)
-    solutions = [solver.result.x.copy() for solver in piqp_solvers(piqp_calls)]
-    return Recorded(b.tau.copy(), pin_calls, piqp_calls, lapack_calls, solutions)
+        torque_budget(robot, q, held)
+    return [pin_calls, piqp_calls, lapack_calls]
 
 
-def python_parts(
-    robot: robots.Assembly, qs: Sequence[np.ndarray], held: Sequence[HeldObject]
-) -> list[Method]:
-    """Three parts of the budget's Python layer, each checked against what the budget
-    itself made: its input checks (the object given), the object placement, and the
-    result object built from a budget's fields."""
-    options = BudgetOptions()
-    made = [torque_budget(robot, q, h) for q, h in zip(qs, held)]
-    fields = [{f.name: getattr(b, f.name) for f in dataclasses.fields(b)} for b in made]
+def floor_methods(records: Sequence[list[list[Call]]]) -> list[Method]:
+    """The recorded calls replayed bare, by library (information rows)."""
+    solutions = [[s.result.x.copy() for s in piqp_solvers(r[1])] for r in records]
 
-    def placed_error(placed: HeldObject, i: int) -> float:
-        return float(np.max(np.abs(placed.wMo.homogeneous - held[i].wMo.homogeneous)))
+    def replayed(j: int) -> Callable[[int], None]:
+        return lambda i: replay(records[i][j])
 
+    def replay_check(j: int) -> Callable[[Any, int], float]:
+        return lambda _, i: replay_error(records[i][j], solutions[i] if j == 1 else ())
+
+    labels = ("Pinocchio", "PIQP", "LAPACK")
     return [
-        Method(
-            "its input checks (held given)",
-            lambda i: steps.check_inputs(robot, qs[i], held[i], options),
-            lambda inputs, i: float(np.max(np.abs(inputs.q - qs[i]))),
-        ),
-        Method("its object placement", lambda i: robot.place_object(qs[i]), placed_error),
-        Method(
-            "its result object (TorqueBudget(...))",
-            lambda i: TorqueBudget(**fields[i]),
-            lambda b, i: float(np.max(np.abs(b.tau - made[i].tau))),
-        ),
+        Method(f"{label} calls, bare", replayed(j), replay_check(j))
+        for j, label in enumerate(labels)
     ]
 
 
-def run_robot(name: str, quick: bool) -> tuple[str, dict[str, Any]]:
-    """Time one robot's budgets and their floor (information, not a target); markdown and
-    data."""
+def script_method(script: Any, jobs: Sequence[Job], error: Callable[[Any, int], float]) -> Method:
+    """A peer script on the jobs, as a method of the table."""
+    return Method(script.name, lambda i: script(jobs[i]), error)
+
+
+def peer_scripts(
+    name: str, robot: robots.Assembly, design: Design, jobs: Sequence[Job]
+) -> tuple[list[Any], dict[str, Any]]:
+    """The peer scripts (Drake's when it imports) and what the Drake check found."""
+    model, k = robot.model, len(jobs[0].contacts)
+    scripts: list[Any] = [
+        cvxpy_script.CvxpyRebuilt(model, design, k),
+        cvxpy_script.CvxpyParametrized(model, design, k),
+    ]
+    missing = drake_script.drake_missing()
+    if missing is not None:
+        return scripts, {"missing": missing}
+    plant = drake_script.DrakeRobot(str(robots.spec.builtin_specs()[name]), model)
+    error = drake_script.kinematics_error(plant, model, design, list(jobs))
+    if not error <= KINEMATICS_TOLERANCE:
+        raise AnswerMismatch(
+            f"{name}: Drake's kinematics differ from Pinocchio's by {error:.1e} "
+            f"> {KINEMATICS_TOLERANCE:.0e}"
+        )
+    scripts += [
+        drake_script.DrakeRebuilt(plant, design, k),
+        drake_script.DrakeUpdated(plant, design, k),
+    ]
+    return scripts, {"missing": None, "kinematics_error": error}
+
+
+def measure_robot(name: str, quick: bool) -> dict[str, Any]:
+    """Check, then time, the budget, the peers and the floor on one robot."""
+    load_before = os.getloadavg()[0]
     robot = robots.load(name)
     qs = configurations(robot, 2 if quick else 8)
-    records = [record_budget(robot, q) for q in qs]
     held = [robot.place_object(q) for q in qs]
-    splits: list[dict[str, float]] = []
+    references = [Answer.of_budget(torque_budget(robot, q, h)) for q, h in zip(qs, held)]
+    jobs = [Job.of(robot.model, q, h) for q, h in zip(qs, held)]
+    design = Design.of(BudgetOptions(), robot.model.gravity.linear, robot.effort_limits)
+    scripts, drake = peer_scripts(name, robot, design, jobs)
+    splits: dict[str, list[dict[str, float]]] = {BUDGET: [], BUDGET_PLACING: []}
 
-    def budget(i: int) -> np.ndarray:
-        b = torque_budget(robot, qs[i])
-        splits.append(dict(b.timings))
-        return b.tau
+    def budget(i: int, placing: bool = False) -> Answer:
+        b = torque_budget(robot, qs[i]) if placing else torque_budget(robot, qs[i], held[i])
+        splits[BUDGET_PLACING if placing else BUDGET].append(dict(b.timings))
+        return Answer.of_budget(b)
 
-    def tau_error(tau: np.ndarray, i: int) -> float:
-        return float(np.max(np.abs(tau - records[i].tau)))
+    def error(answer: Answer, i: int) -> float:
+        return answer_error(answer, references[i])
 
     methods = [
-        Method("torque_budget", budget, tau_error),
-        Method(
-            "torque_budget, held given",
-            lambda i: torque_budget(robot, qs[i], held[i]).tau,
-            tau_error,
-        ),
-        Method(
-            "Pinocchio calls, bare",
-            lambda i: replay(records[i].pinocchio),
-            lambda _, i: replay_error(records[i].pinocchio, []),
-        ),
-        Method(
-            "PIQP calls, bare",
-            lambda i: replay(records[i].piqp),
-            lambda _, i: replay_error(records[i].piqp, records[i].solutions),
-        ),
-        Method(
-            "LAPACK calls, bare",
-            lambda i: replay(records[i].lapack),
-            lambda _, i: replay_error(records[i].lapack, []),
-        ),
+        Method(BUDGET, budget, error),
+        Method(BUDGET_PLACING, lambda i: budget(i, placing=True), error),
+        *(script_method(s, jobs, error) for s in scripts),
     ]
-    methods += python_parts(robot, qs, held)
-    measured = time_methods(methods, range(len(qs)), TOLERANCE, QUICK if quick else FULL)
-    total, held_total, pin_floor, piqp_floor, lapack_floor, *parts = (
-        m.timing.median for m in measured
+    records = [record_budget(robot, q, h) for q, h in zip(qs, held)]
+    floors = floor_methods(records)
+    tolerances = [TOLERANCE] * len(methods) + [FLOOR_TOLERANCE] * len(floors)
+    measured = time_methods(
+        methods + floors, range(len(qs)), tolerances, QUICK if quick else FULL, f"{name}: "
     )
-    floor = pin_floor + piqp_floor + lapack_floor
-    split = {k: float(np.median([s[k] for s in splits])) for k in STEPS}
-
-    counts = Counter(c.name for c in records[0].pinocchio + records[0].piqp)
-    counts.update(f"LAPACK {c.name}" for c in records[0].lapack)
-    calls = ", ".join(f"{n} x{c}" for n, c in counts.items())
-    rows = [[f"step: {k}", format_time(v), f"{v / split['total']:.0%}"] for k, v in split.items()]
-    rows += [[m.name, spread(m.timing), f"{m.timing.median / total:.0%}"] for m in measured]
-    rows.append(["floor (Pinocchio + PIQP + LAPACK)", format_time(floor), f"{floor / total:.0%}"])
-    text = (
-        f"### {name} (nv = {robot.model.nv}, {len(qs)} configurations)\n\n"
-        f"Calls per budget: {calls}.\n\n"
-        + table(["", "median (min to max)", "of total"], rows)
-        + f"\n`total / floor` = {total / floor:.2f}x; held given: {held_total / floor:.2f}x.\n"
-        f"\nIts input checks, the object placement and the result object take "
-        f"{format_time(sum(parts))} of the Python layer.\n"
-    )
-    data = {
-        "robot": name,
-        "configurations": len(qs),
-        "split": split,
-        "calls": dict(counts),
-        "methods": [measured_dict(m) for m in measured],
-        "floor": floor,
-        "total_over_floor": total / floor,
-        "held_given_over_floor": held_total / floor,
-        "checks_placement_result": sum(parts),
+    steps = {
+        label: {k: float(np.median([c[k] for c in calls])) for k in (*STEPS, "total")}
+        for label, calls in splits.items()
     }
-    return text, data
+    for s in scripts:
+        steps[s.name] = s.laps.medians(s.steps)
+    counts = Counter(c.name for c in records[0][0] + records[0][1])
+    counts.update(f"LAPACK {c.name}" for c in records[0][2])
+    return {
+        "robot": name,
+        "nv": robot.model.nv,
+        "contacts": len(jobs[0].contacts),
+        "configurations": len(qs),
+        "methods": [measured_dict(m) for m in measured],
+        "floors": [m.name for m in floors],
+        "steps": steps,
+        "calls": dict(counts),
+        "drake": drake,
+        "load": [load_before, os.getloadavg()[0]],
+    }
 
 
-def run(quick: bool) -> Report:
+def measure(quick: bool) -> dict[str, Any]:
     """Every robot of :data:`ROBOTS`."""
-    texts, data = [doc_body(__doc__)], {}
-    for name in ROBOTS:
-        text, data[name] = run_robot(name, quick)
+    return {"tolerance": TOLERANCE, "robots": {name: measure_robot(name, quick) for name in ROBOTS}}
+
+
+def ratio(value: float, baseline: float | None) -> str:
+    """``value / baseline`` as ``0.52x``, or a dash without a baseline."""
+    return "-" if baseline is None else f"{value / baseline:.2f}x"
+
+
+def steps_cell(steps: Mapping[str, float]) -> str:
+    """``kinematics 40.1 us (3%), ...``: each step's median and share of their sum."""
+    parts = {k: v for k, v in steps.items() if k != "total"}
+    total = sum(parts.values())
+    return ", ".join(f"{k} {format_time(v)} ({v / total:.0%})" for k, v in parts.items())
+
+
+def render_robot(data: Mapping[str, Any]) -> tuple[str, Target]:
+    """One robot's tables, and its target."""
+    measured = {m["name"]: measured_from_dict(m) for m in data["methods"]}
+    ours = measured[BUDGET].timing.median
+    drake = measured.get(DRAKE_REBUILT)
+    drake_time = None if drake is None else drake.timing.median
+    rows = [
+        [name, spread(m.timing), f"{m.error:.1e}", ratio(m.timing.median, ours),
+         ratio(m.timing.median, drake_time)]
+        for name, m in measured.items()
+    ]  # fmt: skip
+    floor = sum(measured[f].timing.median for f in data["floors"])
+    rows.append(["floor (the three above)", format_time(floor), "", ratio(floor, ours), ""])
+    calls = ", ".join(f"{n} x{c}" for n, c in data["calls"].items())
+    step_rows = [[name, steps_cell(s)] for name, s in data["steps"].items()]
+    low, high = data["load"]
+    text = (
+        f"### {data['robot']} (nv = {data['nv']}, {data['contacts']} contacts, "
+        f"{data['configurations']} configurations; load average {low:.2f} before, "
+        f"{high:.2f} after)\n\n"
+        + drake_line(data["drake"])
+        + table(["method", "median (min to max)", "error", "/ budget", "/ Drake rebuilt"], rows)
+        + "\nWhere the time goes (medians per call; a step's share of their sum):\n\n"
+        + table(["method", "steps"], step_rows)
+        + f"\nCalls per budget (the floor's): {calls}.\n"
+    )
+    target_name = f"{data['robot']}: torque_budget / Drake script rebuilt per configuration"
+    if drake_time is None:
+        target = Target(
+            target_name, f"<= {DRAKE_GOAL:g}x", "not measured", False, data["drake"]["missing"]
+        )
+    else:
+        note = (
+            f"budget {format_time(ours)}, Drake {format_time(drake_time)} (held given to both); "
+            f"placing the object itself: {measured[BUDGET_PLACING].timing.median / drake_time:.2f}x"
+        )
+        target = Target.at_most(target_name, ours / drake_time, DRAKE_GOAL, note)
+    return text, target
+
+
+def drake_line(drake: Mapping[str, Any]) -> str:
+    """What the Drake check found, or why Drake was not measured."""
+    if drake["missing"] is not None:
+        return f"Drake not measured: {drake['missing']}.\n\n"
+    return (
+        f"Drake's g(q), contact Jacobians, grasp maps and contact poses agree with "
+        f"Pinocchio's to {drake['kinematics_error']:.1e} "
+        f"(tolerance {KINEMATICS_TOLERANCE:.0e}).\n\n"
+    )
+
+
+def render(data: Mapping[str, Any]) -> Rendered:
+    """A table per robot; the Drake targets."""
+    texts, targets = [doc_body(__doc__)], []
+    texts.append(
+        f"`error`: the largest disagreement with the library's answers (tolerance "
+        f"{data['tolerance']:.0e}; the floor's replays: {FLOOR_TOLERANCE:.0e}). `/ budget`: "
+        f"time over `{BUDGET}`'s.\n"
+    )
+    for robot in data["robots"].values():
+        text, target = render_robot(robot)
         texts.append(text)
-    return Report("budget", "4. Torque budget", "\n".join(texts), data, [])
+        targets.append(target)
+    return Rendered("\n".join(texts), targets)

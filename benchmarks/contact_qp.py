@@ -21,7 +21,7 @@ from __future__ import annotations
 import functools
 import itertools
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,19 +32,23 @@ import scipy.optimize
 import scipy.sparse as sp
 
 from benchmarks import problems
+from benchmarks.patching import patched
 from benchmarks.report import (
     TIMING_HEADER,
-    Report,
+    Rendered,
     Target,
     doc_body,
     format_time,
     measured_dict,
+    measured_from_dict,
     table,
     timing_cells,
 )
 from benchmarks.timing import FULL, QUICK, Measured, Method, Repeats, time_methods
 from statics import ContactForceSolver, Grasp, contact_forces
-from statics.solvers import piqp_matrix, piqp_solver
+from statics.solvers import PiqpProblem, Primal, piqp_matrix, piqp_solver
+
+TITLE = "1. Contact-force QP"
 
 #: Largest force difference allowed, relative to max(1 N, largest reference force):
 #: interior-point solvers at their default settings agree with ours to about 1e-5.
@@ -299,6 +303,12 @@ class SizeResult:
             "methods": [measured_dict(m) for m in self.measured],
         }
 
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> SizeResult:
+        """The result that :meth:`as_dict` wrote."""
+        measured = [measured_from_dict(m) for m in data["methods"]]
+        return cls(data["contacts"], data["edges"], data["ours_sparse"], measured)
+
     def fastest_other(self) -> Measured:
         """The fastest method that is not ours."""
         others = [m for m in self.measured if m.name not in (OURS, OURS_SINGLE)]
@@ -370,40 +380,45 @@ def summary_table(results: Sequence[SizeResult]) -> str:
     return table(header, rows)
 
 
-class _StoredAnswer:
-    """Answers every re-solve with one stored PIQP result (status, x, iterations)."""
-
-    def __init__(self, answer: Any) -> None:
-        self.answer = answer
-
-    def resolve(self, **_: Any) -> Any:
-        return self.answer
-
-
 def python_work(grasp: Grasp, edges: int, calls: int = 2000, rounds: int = 15) -> float:
     """Median time [s] of ours' re-solve with PIQP's call answered from a stored result:
-    the Python work around the solver alone, without its effect on PIQP's caches."""
+    the Python work around the solver alone, without its effect on PIQP's caches.
+
+    ``PiqpProblem.resolve`` (the solver layer's re-solve) is replaced while it is timed
+    by one that hands back the answer it gave to the first solve of the same wrench.
+    """
     solver = ContactForceSolver(grasp, edges=edges)
     w = problems.wrenches(1, seed=5)[0]
-    solver._problem = _StoredAnswer(solver._problem.resolve(b=-w))  # type: ignore[assignment]
+    stored: list[Primal] = []
+
+    def storing(resolve: Callable[..., Primal]) -> Callable[..., Primal]:
+        def first(problem: PiqpProblem, **data: Any) -> Primal:
+            stored.append(resolve(problem, **data))
+            return stored[0]
+
+        return first
+
+    with patched(PiqpProblem, "resolve", storing):
+        solver.solve(w)
     times = []
-    for _ in range(rounds):
-        start = time.perf_counter()
-        for _ in range(calls):
-            solver.solve(w)
-        times.append((time.perf_counter() - start) / calls)
+    with patched(PiqpProblem, "resolve", lambda _: lambda problem, **data: stored[0]):
+        for _ in range(rounds):
+            start = time.perf_counter()
+            for _ in range(calls):
+                solver.solve(w)
+            times.append((time.perf_counter() - start) / calls)
     return float(np.median(times))
 
 
-def targets(results: Sequence[SizeResult]) -> list[Target]:
-    """The issue's contact-force targets, for the sizes measured."""
+def targets(results: Sequence[SizeResult], alone: float | None) -> list[Target]:
+    """The issue's contact-force targets, for the sizes measured (``alone``: the Python
+    work around the solver at 4 x 8 [s], :func:`python_work`)."""
     found = []
     by_size = {(r.contacts, r.edges): r for r in results}
-    if (4, 8) in by_size:
+    if (4, 8) in by_size and alone is not None:
         r = by_size[4, 8]
         ours, bare, cvxpy = r.median(OURS), r.median(r.bare), r.median(CVXPY_RESOLVE)
         daqp = r.median(QPSOLVERS_DAQP)
-        alone = python_work(problems.soft_grasp(4), 8)
         found += [
             Target.at_least(
                 "4 x 8 re-solve: cvxpy + Clarabel re-solve / ours",
@@ -443,11 +458,22 @@ def targets(results: Sequence[SizeResult]) -> list[Target]:
     return found
 
 
-def run(quick: bool) -> Report:
-    """Every method on every size (quick: two small sizes, three wrenches)."""
+def measure(quick: bool) -> dict[str, Any]:
+    """Every method on every size (quick: two small sizes, three wrenches), and the Python
+    work around the solver at 4 x 8."""
     repeats = QUICK if quick else FULL
     sizes = [(2, 4), (4, 8)] if quick else list(itertools.product((2, 3, 4, 8, 16), (4, 8, 16, 32)))
     results = [measure_size(k, n, list(METHODS), 3 if quick else 8, repeats) for k, n in sizes]
+    return {
+        "tolerance": TOLERANCE,
+        "sizes": [r.as_dict() for r in results],
+        "python_work_s": python_work(problems.soft_grasp(4), 8),
+    }
+
+
+def render(data: Mapping[str, Any]) -> Rendered:
+    """The summary, a table per size, the targets."""
+    results = [SizeResult.from_dict(size) for size in data["sizes"]]
     sections = [
         f"### {r.contacts} soft fingers, {r.edges} edges\n\n{size_table(r)}" for r in results
     ]
@@ -456,11 +482,10 @@ def run(quick: bool) -> Report:
             doc_body(__doc__),
             f"Times are per solve. `/ ours` divides by ours' single solve for methods that build "
             f"the problem on each call, by ours' re-solve otherwise. `error`: the answer check "
-            f"(tolerance {TOLERANCE:.0e}).\n",
+            f"(tolerance {data['tolerance']:.0e}).\n",
             "### Summary\n",
             summary_table(results),
             *sections,
         ]
     )
-    data = {"tolerance": TOLERANCE, "sizes": [r.as_dict() for r in results]}
-    return Report("contact_qp", "1. Contact-force QP", text, data, targets(results))
+    return Rendered(text, targets(results, data["python_work_s"]))

@@ -35,14 +35,25 @@ from __future__ import annotations
 
 import os
 import tracemalloc
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import quadprog
 from scipy.spatial import ConvexHull, QhullError
 
 from benchmarks.problems import GAMMA, MU, RADIUS
-from benchmarks.report import Report, Target, doc_body, format_time, measured_dict, spread, table
+from benchmarks.report import (
+    Rendered,
+    Target,
+    doc_body,
+    format_time,
+    measured_dict,
+    measured_from_dict,
+    spread,
+    table,
+)
 from benchmarks.timing import QUICK, Method, Repeats, time_methods
 from statics import Grasp
 from statics.analysis.closure import force_closure
@@ -54,6 +65,7 @@ from statics.analysis.quality import (
     ferrari_canny,
 )
 
+TITLE = "3. Force closure and epsilon L1"
 CONTACTS, EDGES = 4, 8
 #: Largest epsilon difference allowed [N].
 TOLERANCE = 1e-7
@@ -193,7 +205,7 @@ def memory_rows(quick: bool) -> list[tuple[str, int, int, int]]:
     ]
 
 
-def run(quick: bool) -> Report:
+def measure(quick: bool) -> dict[str, Any]:
     """Throughput of the four methods on one set of grasps (quick: 3 grasps), and the
     memory of evaluate_grasps."""
     count = 3 if quick else 200
@@ -213,6 +225,23 @@ def run(quick: bool) -> Report:
         Method("Dex-Net: QP closure, qhull, QP per facet", dexnet, error),
     ]
     measured = time_methods(methods, [grasps], TOLERANCE, QUICK if quick else FULL_REPEATS)
+    return {
+        "grasps": count,
+        "in_force_closure": int(closure_ref.sum()),
+        "tolerance": TOLERANCE,
+        "cores": len(os.sched_getaffinity(0)),
+        "methods": [measured_dict(m) for m in measured],
+        "memory": [
+            {"grasps": name, "count": n, "peak_bytes": peak, "input_bytes": size}
+            for name, n, peak, size in memory_rows(quick)
+        ],
+    }
+
+
+def render(data: Mapping[str, Any]) -> Rendered:
+    """The throughput and memory tables, the targets."""
+    count, in_closure = data["grasps"], data["in_force_closure"]
+    measured = [measured_from_dict(m) for m in data["methods"]]
     batch = measured[0].timing.median
     rows = [
         [
@@ -226,8 +255,7 @@ def run(quick: bool) -> Report:
         for m in measured
     ]
     header = ["method", "whole set", "per grasp", "grasps/s", "error", "time / batch"]
-    in_closure = int(closure_ref.sum())
-    memory = memory_rows(quick)
+    memory = [(m["grasps"], m["count"], m["peak_bytes"], m["input_bytes"]) for m in data["memory"]]
     mb = 1e-6
     memory_table = table(
         ["grasps", "N", "peak while evaluating", "inputs", "peak + inputs"],
@@ -243,16 +271,6 @@ def run(quick: bool) -> Report:
         + f"\nMemory, chunks of {BATCH_CHUNK:,} grasps:\n\n"
         + memory_table
     )
-    data = {
-        "grasps": count,
-        "in_force_closure": in_closure,
-        "tolerance": TOLERANCE,
-        "methods": [measured_dict(m) for m in measured],
-        "memory": [
-            {"grasps": name, "count": n, "peak_bytes": peak, "input_bytes": size}
-            for name, n, peak, size in memory
-        ],
-    }
     per_grasp = [format_time(m.timing.median / count) for m in measured]
     rate = count / batch
     largest = memory[-1]
@@ -263,7 +281,7 @@ def run(quick: bool) -> Report:
             ">= 1,000 grasps/s",
             f"{rate:,.0f} grasps/s",
             rate >= 1000,
-            f"on {len(os.sched_getaffinity(0))} core(s); {in_closure}/{count} in force closure",
+            f"on {data['cores']} core(s); {in_closure}/{count} in force closure",
         ),
         Target.at_least(
             "batch closure + epsilon L1 throughput / Dex-Net per-grasp baseline's",
@@ -280,4 +298,4 @@ def run(quick: bool) -> Report:
             "settled at once: see the memory table",
         ),
     ]
-    return Report("quality", "3. Force closure and epsilon L1", text, data, targets)
+    return Rendered(text, targets)

@@ -1,4 +1,10 @@
-"""What a benchmark hands back (tables, JSON data, targets, plots) and how it is written."""
+"""What a benchmark hands back and how it is written.
+
+Each benchmark module has a ``TITLE``, ``measure(quick) -> data`` (plain JSON-ready
+numbers: dicts, lists, strings, floats) and ``render(data) -> Rendered`` (markdown,
+targets, plots). :class:`Report` joins them; ``<name>.json`` keeps the data, so that a
+run can be rendered again from its JSON (``python -m benchmarks --render DIR``).
+"""
 
 from __future__ import annotations
 
@@ -42,6 +48,15 @@ class Plot:
     curves: Mapping[str, tuple[Sequence[float], Sequence[float]]]
 
 
+@dataclass(frozen=True)
+class Rendered:
+    """What ``render(data)`` makes of a benchmark's data: markdown body, targets, plots."""
+
+    text: str
+    targets: list[Target] = field(default_factory=list)
+    plots: list[Plot] = field(default_factory=list)
+
+
 @dataclass
 class Report:
     """One benchmark's results.
@@ -50,7 +65,7 @@ class Report:
         name: file stem of its outputs (``results/<name>.md``, ``.json``).
         title: heading.
         text: markdown body (method notes and tables).
-        data: JSON-ready numbers.
+        data: JSON-ready numbers (what ``measure`` returned).
         targets: the issue's targets this benchmark measures.
         plots: curves to draw, one PNG each in the output folder.
     """
@@ -62,6 +77,11 @@ class Report:
     targets: list[Target] = field(default_factory=list)
     plots: list[Plot] = field(default_factory=list)
 
+    @classmethod
+    def of(cls, name: str, title: str, data: dict[str, Any], rendered: Rendered) -> Report:
+        """The report of ``data`` as ``rendered``."""
+        return cls(name, title, rendered.text, data, rendered.targets, rendered.plots)
+
     def markdown(self, plot_prefix: str = "") -> str:
         """Heading, body and plots; plot paths are prefixed with ``plot_prefix``."""
         images = "".join(f"\n![{p.title}]({plot_prefix}{p.file})\n" for p in self.plots)
@@ -70,8 +90,13 @@ class Report:
     def write(self, out: Path) -> None:
         """``<name>.md``, ``<name>.json`` and the plots, in ``out``."""
         (out / f"{self.name}.md").write_text(self.markdown())
-        data = {"title": self.title, "targets": [asdict(t) for t in self.targets], **self.data}
-        (out / f"{self.name}.json").write_text(json.dumps(data, indent=1) + "\n")
+        document = {
+            "name": self.name,
+            "title": self.title,
+            "targets": [asdict(t) for t in self.targets],
+            "data": self.data,
+        }
+        (out / f"{self.name}.json").write_text(json.dumps(document, indent=1) + "\n")
         for plot in self.plots:
             draw(plot, out / plot.file)
 
@@ -119,6 +144,25 @@ TIMING_HEADER = ["median", "min", "max", "repeats", "error"]
 def measured_dict(measured: Measured) -> dict[str, Any]:
     """JSON-ready timing and error of a measured method."""
     return {"name": measured.name, "error": measured.error, **measured.timing.as_dict()}
+
+
+def measured_from_dict(data: Mapping[str, Any]) -> Measured:
+    """The :class:`Measured` that :func:`measured_dict` wrote."""
+    timing = Timing(*(data[f] for f in ("median", "min", "max", "total", "repeats")))
+    return Measured(data["name"], timing, data["error"])
+
+
+def json_ready(data: Any) -> Any:
+    """``data`` as it reads back from JSON (tuples become lists, numpy scalars floats):
+    what ``render`` gets, in a run as from a file."""
+    return json.loads(json.dumps(data, default=_number))
+
+
+def _number(value: Any) -> Any:
+    """numpy scalars and arrays for :func:`json.dumps`."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"not JSON-ready: {type(value).__name__}")
 
 
 def draw(plot: Plot, path: Path) -> None:

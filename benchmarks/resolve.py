@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import gc
 import time
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +33,15 @@ from benchmarks.contact_qp import (
     TOLERANCE,
     Reference,
 )
-from benchmarks.report import Report, doc_body, format_time, measured_dict, table
+from benchmarks.report import (
+    Rendered,
+    Target,
+    doc_body,
+    format_time,
+    measured_dict,
+    measured_from_dict,
+    table,
+)
 from benchmarks.timing import (
     AnswerMismatch,
     Measured,
@@ -43,6 +53,7 @@ from benchmarks.timing import (
 )
 from statics import ContactForceSolver
 
+TITLE = "2. Re-solve throughput"
 CONTACTS, EDGES = 4, 8
 #: Wrenches whose answers are checked before timing.
 CHECKED = 50
@@ -50,8 +61,9 @@ CHECKED = 50
 ROUNDS = 20
 
 
-def run(quick: bool) -> Report:
-    """Throughput of the re-solving methods over 10,000 wrenches (quick: 200)."""
+def measure(quick: bool) -> dict[str, Any]:
+    """Throughput of the re-solving methods over 10,000 wrenches (quick: 200), and the
+    batches."""
     count = 200 if quick else 10_000
     grasp = problems.soft_grasp(CONTACTS)
     W = problems.wrenches(count, seed=2)
@@ -79,7 +91,19 @@ def run(quick: bool) -> Report:
     timings = time_interleaved(loop, W, once_each(count, ROUNDS))
     timings += time_interleaved([batch], [W], once_each(1, 1))
     measured = [Measured(m.name, t, e) for m, t, e in zip([*loop, batch], timings, errors)]
+    return {
+        "batch": batch_throughput(quick),
+        "wrenches": count,
+        "contacts": CONTACTS,
+        "edges": EDGES,
+        "methods": [{"solves_per_s": count / m.timing.total, **measured_dict(m)} for m in measured],
+    }
 
+
+def render(data: Mapping[str, Any]) -> Rendered:
+    """The per-wrench table and the batch table."""
+    count = data["wrenches"]
+    measured = [measured_from_dict(m) for m in data["methods"]]
     ours_total = measured[0].timing.total
     rows = [
         [
@@ -93,7 +117,18 @@ def run(quick: bool) -> Report:
         for m in measured
     ]
     header = ["method", "total", "solves/s", "median", "min", "max", "error", "time / ours"]
-    batch_rows, batch_data = batch_throughput(quick)
+    batch_rows = [
+        [
+            f"{b['contacts']} x {b['edges']}",
+            b["sequence"],
+            f"{b['wrenches']:,}",
+            f"{b['loop_per_s']:,.0f}",
+            f"{b['batch_per_s']:,.0f}",
+            f"{b['batch_per_s'] / b['loop_per_s']:.1f}x",
+            f"{b['hit_rate']:.3f}",
+        ]
+        for b in data["batch"]
+    ]
     batch_header = [
         "k x n",
         "sequence",
@@ -107,14 +142,37 @@ def run(quick: bool) -> Report:
         f"{doc_body(__doc__)}\n{count:,} wrenches.\n\n{table(header, rows)}\n"
         f"### Batch throughput\n\n{table(batch_header, batch_rows)}"
     )
-    data = {
-        "batch": batch_data,
-        "wrenches": count,
-        "contacts": CONTACTS,
-        "edges": EDGES,
-        "methods": [{"solves_per_s": count / m.timing.total, **measured_dict(m)} for m in measured],
-    }
-    return Report("resolve", "2. Re-solve throughput", text, data)
+    return Rendered(text, batch_targets(data["batch"]))
+
+
+def batch_targets(batches: list[dict[str, Any]]) -> list[Target]:
+    """``solve_many``: at least 100,000 random wrenches/s at 4 x 8; at 16 x 32, at least 5x
+    the loop on the smooth sequence and never slower than it on random wrenches."""
+    found = {(b["contacts"], b["edges"], b["sequence"]): b for b in batches}
+    targets = []
+    if (4, 8, "random") in found:
+        rate = found[4, 8, "random"]["batch_per_s"]
+        targets.append(
+            Target(
+                "solve_many, 4 x 8, random wrenches (certified batch)",
+                ">= 100,000 wrenches/s",
+                f"{rate:,.0f} wrenches/s",
+                rate >= 100_000,
+                f"hit rate {found[4, 8, 'random']['hit_rate']:.3f}",
+            )
+        )
+    for sequence, goal in (("smooth", 5.0), ("random", 1.0)):
+        if (16, 32, sequence) in found:
+            b = found[16, 32, sequence]
+            targets.append(
+                Target.at_least(
+                    f"solve_many / per-wrench loop, 16 x 32, {sequence} wrenches",
+                    b["batch_per_s"] / b["loop_per_s"],
+                    goal,
+                    f"hit rate {b['hit_rate']:.3f}",
+                )
+            )
+    return targets
 
 
 def per_call_cells(timing: Timing) -> list[str]:
@@ -128,9 +186,9 @@ def per_call_cells(timing: Timing) -> list[str]:
 BATCH_SIZES = {(4, 8): (100_000, 500), (16, 32): (2_000, 40)}
 
 
-def batch_throughput(quick: bool) -> tuple[list[list[str]], list[dict[str, object]]]:
-    """solve_many against the per-wrench loop: rows of the table and the JSON data."""
-    rows, data = [], []
+def batch_throughput(quick: bool) -> list[dict[str, Any]]:
+    """solve_many against the per-wrench loop, per size and sequence."""
+    data = []
     for (k, n), (full, small) in BATCH_SIZES.items():
         grasp = problems.soft_grasp(k)
         count = small if quick else full
@@ -154,17 +212,6 @@ def batch_throughput(quick: bool) -> tuple[list[list[str]], list[dict[str, objec
             error = float((np.abs(batch.forces - forces).max(axis=1) / scale).max())
             if not error <= TOLERANCE or list(batch.status) != statuses:
                 raise AnswerMismatch(f"solve_many {k} x {n} {name}: error {error:.1e}")
-            rows.append(
-                [
-                    f"{k} x {n}",
-                    name,
-                    f"{count:,}",
-                    f"{count / loop_s:,.0f}",
-                    f"{count / batch_s:,.0f}",
-                    f"{loop_s / batch_s:.1f}x",
-                    f"{batch.hit_rate:.3f}",
-                ]
-            )
             data.append(
                 {
                     "contacts": k,
@@ -177,4 +224,4 @@ def batch_throughput(quick: bool) -> tuple[list[list[str]], list[dict[str, objec
                     "error": error,
                 }
             )
-    return rows, data
+    return data

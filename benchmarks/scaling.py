@@ -9,6 +9,9 @@ ours switches from one to the other (more than
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 from benchmarks.contact_qp import (
     CVXPY_RESOLVE,
     OURS,
@@ -19,9 +22,10 @@ from benchmarks.contact_qp import (
     SizeResult,
     measure_size,
 )
-from benchmarks.report import Plot, Report, doc_body, spread, table
+from benchmarks.report import Plot, Rendered, doc_body, spread, table
 from benchmarks.timing import FULL, QUICK
 
+TITLE = "5. Scaling"
 NAMES = [OURS, PIQP_DENSE, PIQP_SPARSE, PIQP_LIFTED, CVXPY_RESOLVE, QPSOLVERS_DAQP]
 #: The quantity varied -> (x-axis label, sizes (k, n) of the full run, of the quick run).
 SWEEPS = {
@@ -51,15 +55,24 @@ def sweep_table(results: list[SizeResult]) -> str:
     return table(["k x n", "ours' form", *NAMES], rows)
 
 
-def run(quick: bool) -> Report:
-    """Both sweeps, a table and a log-log plot each."""
+def measure(quick: bool) -> dict[str, Any]:
+    """Both sweeps: every size's methods."""
     repeats = QUICK if quick else FULL
-    sections, data, plots = [doc_body(__doc__)], {}, []
-    for name, (label, full, small) in SWEEPS.items():
-        results = [measure_size(k, n, NAMES, 8, repeats) for k, n in (small if quick else full)]
+    return {
+        name: [
+            measure_size(k, n, NAMES, 8, repeats).as_dict() for k, n in (small if quick else full)
+        ]
+        for name, (_, full, small) in SWEEPS.items()
+    }
+
+
+def render(data: Mapping[str, Any]) -> Rendered:
+    """Both sweeps, a table and a log-log plot each."""
+    sections, plots = [doc_body(__doc__)], []
+    for name, (label, _, _) in SWEEPS.items():
+        results = [SizeResult.from_dict(size) for size in data[name]]
         x = [getattr(r, name) for r in results]
         curves = {n: (x, [r.median(n) for r in results]) for n in NAMES}
         plots.append(Plot(f"scaling_{name}.png", f"Contact-force QP vs {label}", label, curves))
         sections.append(f"### Against {label}\n\n{sweep_table(results)}")
-        data[name] = [r.as_dict() for r in results]
-    return Report("scaling", "5. Scaling", "\n".join(sections), data, plots=plots)
+    return Rendered("\n".join(sections), plots=plots)

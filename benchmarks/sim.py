@@ -14,15 +14,17 @@ with: the reference is real time (2 s simulated).
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 import robots
-from benchmarks.report import Report, Target, doc_body, format_time, table
+from benchmarks.report import Rendered, Target, doc_body, format_time, table
 from benchmarks.timing import AnswerMismatch
 from statics import HoldStatus, simulate_hold, torque_budget
 
+TITLE = "6. MuJoCo hold check"
 ROBOTS = ("ur5_allegro", "allegro", "panda")
 #: The command line's default robot: the target is on it.
 TARGET_ROBOT = "ur5_allegro"
@@ -31,11 +33,10 @@ TARGET_SECONDS = 5.0
 MU, GAMMA = 0.5, 0.005
 
 
-def run(quick: bool) -> Report:
+def measure(quick: bool) -> dict[str, Any]:
     """Wall time of simulate_hold for 2 s of simulation (quick: 0.1 s, one call per robot)."""
     duration, repeats = (0.1, 1) if quick else (2.0, 5)
     robots_data: dict[str, Any] = {}
-    rows, data, targets = [], {"duration_s": duration, "robots": robots_data}, []
     for name in ROBOTS:
         robot = robots.load(name)
         budget = torque_budget(robot, robot.q_grasp, mu=MU, gamma=GAMMA)  # S = 2, the default
@@ -47,27 +48,32 @@ def run(quick: bool) -> Report:
             results.append(result)
             if result.status is not HoldStatus.HELD:
                 raise AnswerMismatch(f"{name}: the object was {result.status.name}, not HELD")
-        total = float(np.median(totals))
-        build = float(np.median([r.wall_times["build"] for r in results]))
         simulate = float(np.median([r.wall_times["simulate"] for r in results]))
-        drift = max(r.max_translation_drift for r in results)
+        robots_data[name] = {
+            "total_s": totals,
+            "build_s": float(np.median([r.wall_times["build"] for r in results])),
+            "simulate_s": simulate,
+            "real_time_factor": duration / simulate,
+            "max_drift_m": max(r.max_translation_drift for r in results),
+        }
+    return {"duration_s": duration, "robots": robots_data}
+
+
+def render(data: Mapping[str, Any]) -> Rendered:
+    """One row per robot; the target on the command line's default robot."""
+    duration, rows, targets = data["duration_s"], [], []
+    for name, r in data["robots"].items():
+        total = float(np.median(r["total_s"]))
         rows.append(
             [
                 name,
                 format_time(total),
-                format_time(build),
-                format_time(simulate),
-                f"{duration / simulate:.1f}x",
-                f"{1e3 * drift:.3f} mm",
+                format_time(r["build_s"]),
+                format_time(r["simulate_s"]),
+                f"{r['real_time_factor']:.1f}x",
+                f"{1e3 * r['max_drift_m']:.3f} mm",
             ]
         )
-        robots_data[name] = {
-            "total_s": totals,
-            "build_s": build,
-            "simulate_s": simulate,
-            "real_time_factor": duration / simulate,
-            "max_drift_m": drift,
-        }
         if name == TARGET_ROBOT:
             targets.append(
                 Target(
@@ -80,4 +86,4 @@ def run(quick: bool) -> Report:
             )
     header = ["robot", "total", "build", "simulate", "faster than real time", "max drift"]
     text = f"{doc_body(__doc__)}\n{duration:g} s simulated.\n\n{table(header, rows)}"
-    return Report("sim", "6. MuJoCo hold check", text, data, targets)
+    return Rendered(text, targets)

@@ -111,7 +111,7 @@ def check(method: Method, inputs: Inputs, tolerance: float, label: str = "") -> 
     return errors[worst]
 
 
-def _timed_calls(
+def timed_calls(
     fn: Callable[[Any], Any],
     inputs: Inputs,
     times: list[float],
@@ -119,7 +119,9 @@ def _timed_calls(
     min_calls: int,
     max_calls: int,
 ) -> None:
-    """Append the wall times of ``fn`` calls on the next inputs until the budget is spent."""
+    """Append the wall times of ``fn`` calls on the next inputs (continuing where the
+    times so far stopped) until ``budget_s`` is spent, at least ``min_calls`` and at most
+    ``max_calls`` calls."""
     clock = time.perf_counter
     deadline = clock() + budget_s
     for calls in range(max_calls):
@@ -143,19 +145,21 @@ def time_interleaved(methods: Sequence[Method], inputs: Inputs, repeats: Repeats
     max_calls = repeats.max_repeats // repeats.rounds
     for _ in range(repeats.rounds):
         for method, record in zip(methods, times):
-            _timed_calls(method.run, inputs, record, per_round, min_calls, max_calls)
+            timed_calls(method.run, inputs, record, per_round, min_calls, max_calls)
     return [Timing.of(t) for t in times]
 
 
 def time_methods(
     methods: Sequence[Method],
     inputs: Inputs,
-    tolerance: float,
+    tolerance: float | Sequence[float],
     repeats: Repeats,
     label: str = "",
 ) -> list[Measured]:
-    """Check every method on every input, then time them (``label`` names the problem)."""
-    errors = [check(method, inputs, tolerance, label) for method in methods]
+    """Check every method on every input (within ``tolerance``, or each within its own),
+    then time them (``label`` names the problem)."""
+    tolerances = [tolerance] * len(methods) if isinstance(tolerance, float) else tolerance
+    errors = [check(m, inputs, t, label) for m, t in zip(methods, tolerances, strict=True)]
     timings = time_interleaved(methods, inputs, repeats)
     return [Measured(m.name, t, e) for m, t, e in zip(methods, timings, errors)]
 
