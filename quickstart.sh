@@ -3,7 +3,8 @@
 #   bash quickstart.sh budget [options]   set up, then run the default torque budget
 #   bash quickstart.sh test [pytest args] set up, then lint, type-check and run the test suite
 #                                         (-m "not browser" skips the chromium tests)
-#   bash quickstart.sh bench [--quick]    set up with the comparison tools, then run the benchmarks
+#   bash quickstart.sh bench [--quick]    set up with the comparison tools (and, for the full
+#                                         run, Drake), then run the benchmarks
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -42,6 +43,18 @@ case "${1:-}" in
   bench)
     shift
     .venv/bin/pip install --quiet --editable ".[$EXTRAS,bench]"
+    # Drake, the peer of the budget and the sweep, for the full run only (never for
+    # --quick or the tests); without it those rows say "not measured" and the rest runs.
+    case " $* " in
+      *" --quick "*|*" --render "*) ;;
+      *)
+        if ! .venv/bin/python -c "import pydrake" 2>/dev/null; then
+          echo "Installing Drake (pip install drake) for the benchmarks' full run..."
+          .venv/bin/pip install --quiet drake \
+            || echo "Drake could not be installed: its benchmark rows will say so" >&2
+        fi
+        ;;
+    esac
     exec .venv/bin/python -m benchmarks "$@"
     ;;
   *)

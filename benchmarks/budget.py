@@ -142,8 +142,9 @@ def floor_methods(records: Sequence[list[list[Call]]]) -> list[Method]:
 
 
 def script_method(script: Any, jobs: Sequence[Job], error: Callable[[Any, int], float]) -> Method:
-    """A peer script on the jobs, as a method of the table."""
-    return Method(script.name, lambda i: script(jobs[i]), error)
+    """A peer script on the jobs (its inputs prepared beforehand), as a method of the table."""
+    prepared = [script.prepare(job) for job in jobs]
+    return Method(script.name, lambda i: script(prepared[i]), error)
 
 
 def peer_scripts(

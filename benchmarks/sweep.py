@@ -306,9 +306,14 @@ def peer_scripts(assembly: Any, design: Design, k: int) -> tuple[list[Any], str 
 
 
 def peer_rounds(
-    assembly: Any, Q: np.ndarray, scripts: Sequence[Any], jobs: Sequence[Job], rounds: int
+    assembly: Any,
+    Q: np.ndarray,
+    scripts: Sequence[Any],
+    inputs: Mapping[str, Sequence[Any]],
+    rounds: int,
 ) -> dict[str, Any]:
-    """Interleaved rounds: the sweep of all of ``Q``, then each peer on its share."""
+    """Interleaved rounds: the sweep of all of ``Q``, then each peer on its share (its
+    prepared inputs, ``inputs[name]``)."""
     sweep_s: list[float] = []
     per_round: dict[str, list[float]] = {s.name: [] for s in scripts}
     calls: dict[str, list[float]] = {s.name: [] for s in scripts}
@@ -319,6 +324,7 @@ def peer_rounds(
         statics.sweep(assembly, Q)
         sweep_s.append((time.perf_counter() - start) / len(Q))
         for script in scripts:
+            jobs = inputs[script.name]
             for i in share:
                 start = time.perf_counter()
                 script(jobs[i])
@@ -349,13 +355,16 @@ def measure_peers(assembly: Any, Q: np.ndarray, rounds: int) -> dict[str, Any]:
     options = statics.BudgetOptions()
     design = Design.of(options, assembly.model.gravity.linear, assembly.effort_limits)
     scripts, missing = peer_scripts(assembly, design, len(jobs[0].contacts))
+    inputs = {s.name: [s.prepare(job) for job in jobs] for s in scripts}
     errors = {
         s.name: check(
-            Method(s.name, s, lambda a, i: answer_error(a, references[i])), jobs, TOLERANCE
+            Method(s.name, s, lambda a, i: answer_error(a, references[i])),
+            inputs[s.name],
+            TOLERANCE,
         )
         for s in scripts
     }
-    timed = peer_rounds(assembly, Q, scripts, jobs, rounds)
+    timed = peer_rounds(assembly, Q, scripts, inputs, rounds)
     for name, error in errors.items():
         timed["peers"][name]["error"] = error
     capacities = [capacity_value(result[i].capacity) for i in range(len(Q))]

@@ -93,6 +93,10 @@ class CvxpyRebuilt:
         self.H, self.normal = design.faces(contacts), normal_indices(contacts)
         self.laps = Laps()
 
+    def prepare(self, job: Job) -> Job:
+        """The inputs of one configuration as the script holds them (as they are)."""
+        return job
+
     def __call__(self, job: Job) -> Answer:
         """The budget at one configuration."""
         self.laps.start()
@@ -148,6 +152,10 @@ class CvxpyParametrized:
             ],
         )
         self.laps = Laps()
+
+    def prepare(self, job: Job) -> Job:
+        """The inputs of one configuration as the script holds them (as they are)."""
+        return job
 
     def __call__(self, job: Job) -> Answer:
         """The budget at one configuration."""

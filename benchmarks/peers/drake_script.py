@@ -13,7 +13,9 @@ the generalized force of gravity, ``-g(q)``); per contact, the pose of its link
 turned into the contact frame's ``[v; w]``); the grasp map's blocks from the contact
 poses in the object frame (numpy: Drake has no wrench adjoint matrix). Drake orders
 its joints differently from Pinocchio; the script works in Drake's order and hands
-back ``g`` and ``T`` in Pinocchio's. :func:`kinematics_error` compares them, and the
+back ``g`` and ``T`` in Pinocchio's. Its inputs (q in Drake's order, the poses as
+``RigidTransform``s, the contacts' bodies) are made before timing (:meth:`DrakeRobot.prepare`),
+as a Drake script would hold them. :func:`kinematics_error` compares them, and the
 contact poses, with Pinocchio's.
 
 The min-norm QP and the capacity LP of :mod:`.script`: ``AddQuadraticCost``,
@@ -40,6 +42,7 @@ import importlib
 import logging
 import sys
 import types
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -151,32 +154,35 @@ class DrakeRobot:
         #: Drake's position (and velocity) index of each Pinocchio coordinate.
         self.order = np.array([j.position_start() for j in joints])
         self.bodies = {name: j.child_body() for name, j in zip(list(model.names)[1:], joints)}
-        self.q = np.zeros(plant.num_positions())
 
-    def problem(self, design: Design, job: Job) -> Problem:
-        """One configuration's ``G``, ``d``, ``T`` and ``g`` from the plant."""
+    def prepare(self, job: Job) -> DrakeJob:
+        """``job`` in Drake's terms (before timing: a Drake script would hold its inputs so)."""
         dk = drake()
-        plant, context, order = self.plant, self.context, self.order
-        self.q[order] = job.q
-        plant.SetPositions(context, self.q)
-        g = -plant.CalcGravityGeneralizedForces(context)[order]
-        if job.wMo is not None:
-            X_WO = dk.RigidTransform(job.wMo.homogeneous)
-        else:
-            X_WH = plant.EvalBodyPoseInWorld(context, self.bodies[job.hand_joint])
-            X_WO = X_WH @ dk.RigidTransform(job.in_hand().homogeneous)
-        world = plant.world_frame()
-        G, T = [], []
+        q = np.zeros(self.plant.num_positions())
+        q[self.order] = job.q
+        contacts = []
         for c in job.contacts:
-            body, X_BC = self.bodies[c.joint], dk.RigidTransform(c.jMc)
+            X_BC = dk.RigidTransform(c.jMc)
+            contacts.append((self.bodies[c.joint], X_BC, X_BC.translation()))
+        if job.wMo is not None:
+            return DrakeJob(q, dk.RigidTransform(job.wMo.homogeneous), None, None, tuple(contacts))
+        X_HO = dk.RigidTransform(job.in_hand().homogeneous)
+        return DrakeJob(q, None, self.bodies[job.hand_joint], X_HO, tuple(contacts))
+
+    def problem(self, design: Design, job: DrakeJob) -> Problem:
+        """One configuration's ``G``, ``d``, ``T`` and ``g`` from the plant."""
+        plant, context, order = self.plant, self.context, self.order
+        plant.SetPositions(context, job.q)
+        g = -plant.CalcGravityGeneralizedForces(context)[order]
+        X_WO = job.X_WO
+        if X_WO is None:
+            X_WO = plant.EvalBodyPoseInWorld(context, job.hand) @ job.X_HO
+        world, kV = plant.world_frame(), drake().JacobianWrtVariable.kV
+        G, T = [], []
+        for body, X_BC, p_BC in job.contacts:
             X_WC = plant.EvalBodyPoseInWorld(context, body) @ X_BC
             J = plant.CalcJacobianSpatialVelocity(
-                context,
-                dk.JacobianWrtVariable.kV,
-                body.body_frame(),
-                X_BC.translation(),
-                world,
-                world,
+                context, kV, body.body_frame(), p_BC, world, world
             )
             R_WC = X_WC.rotation().matrix()
             J_c = np.vstack([R_WC.T @ J[3:], R_WC.T @ J[:3]])[:, order]  # [v; w], contact frame
@@ -185,17 +191,27 @@ class DrakeRobot:
         d = np.concatenate([X_WO.rotation().matrix().T @ design.gravity, np.zeros(3)])
         return Problem(np.hstack(G), d, np.hstack(T), g)
 
-    def contact_poses(self, job: Job) -> np.ndarray:
+    def contact_poses(self, job: DrakeJob) -> np.ndarray:
         """World poses (k, 4, 4) of the contact frames at the last configuration."""
         return np.array(
             [
-                (
-                    self.plant.EvalBodyPoseInWorld(self.context, self.bodies[c.joint])
-                    @ drake().RigidTransform(c.jMc)
-                ).GetAsMatrix4()
-                for c in job.contacts
+                (self.plant.EvalBodyPoseInWorld(self.context, body) @ X_BC).GetAsMatrix4()
+                for body, X_BC, _ in job.contacts
             ]
         )
+
+
+@dataclass(frozen=True)
+class DrakeJob:
+    """One configuration in Drake's terms: q (Drake's order), the object's pose ``X_WO``
+    or (``X_WO`` None) the hand's body and the object in it, ``X_HO``, and each
+    contact's body, pose in it ``X_BC`` and position ``p_BC``."""
+
+    q: np.ndarray
+    X_WO: Any
+    hand: Any
+    X_HO: Any
+    contacts: tuple[tuple[Any, Any, np.ndarray], ...]
 
 
 @functools.cache
@@ -232,12 +248,13 @@ def kinematics_error(robot: DrakeRobot, model: pin.Model, design: Design, jobs: 
     Pinocchio's, over ``jobs``."""
     data, errors = model.createData(), [0.0]
     for job in jobs:
-        ours, theirs = pinocchio_problem(model, data, design, job), robot.problem(design, job)
+        prepared = robot.prepare(job)
+        ours, theirs = pinocchio_problem(model, data, design, job), robot.problem(design, prepared)
         poses = np.array([(data.oMf[c.frame_id] * c.fMc).homogeneous for c in job.contacts])
         errors += [
             float(np.max(np.abs(getattr(ours, f) - getattr(theirs, f)))) for f in ("G", "T", "g")
         ]
-        errors.append(float(np.max(np.abs(poses - robot.contact_poses(job)))))
+        errors.append(float(np.max(np.abs(poses - robot.contact_poses(prepared)))))
     return max(errors)
 
 
@@ -299,7 +316,11 @@ class DrakeRebuilt:
         self.H, self.normal = design.faces(contacts), normal_indices(contacts)
         self.laps = Laps()
 
-    def __call__(self, job: Job) -> Answer:
+    def prepare(self, job: Job) -> DrakeJob:
+        """The inputs of one configuration as the script holds them."""
+        return self.robot.prepare(job)
+
+    def __call__(self, job: DrakeJob) -> Answer:
         """The budget at one configuration."""
         solve = drake().Solve
         self.laps.start()
@@ -327,7 +348,11 @@ class DrakeUpdated:
         self.solvers: tuple[Any, Any] = (None, None)
         self.laps = Laps()
 
-    def __call__(self, job: Job) -> Answer:
+    def prepare(self, job: Job) -> DrakeJob:
+        """The inputs of one configuration as the script holds them."""
+        return self.robot.prepare(job)
+
+    def __call__(self, job: DrakeJob) -> Answer:
         """The budget at one configuration."""
         dk = drake()
         self.laps.start()
