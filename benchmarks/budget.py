@@ -73,7 +73,7 @@ from benchmarks.report import (
     spread,
     table,
 )
-from benchmarks.timing import FULL, QUICK, AnswerMismatch, Method, time_methods
+from benchmarks.timing import QUICK, AnswerMismatch, Method, Repeats, time_methods
 from statics import BudgetOptions, HeldObject, torque_budget
 
 TITLE = "4. Torque budget"
@@ -88,6 +88,9 @@ BUDGET_PLACING = "torque_budget(robot, q) (places the object)"
 DRAKE_REBUILT = drake_script.DrakeRebuilt.name
 #: The target: the budget's time over Drake's, rebuilt per configuration.
 DRAKE_GOAL = 0.5
+#: Timing of the full run: 2 s per method in 20 interleaved rounds (on a loaded machine a
+#: burst of load then falls on every method alike).
+REPEATS = Repeats(warmup=20, budget_s=2.0, min_repeats=10, max_repeats=4000, rounds=20)
 
 
 def configurations(robot: robots.Assembly, count: int) -> list[np.ndarray]:
@@ -202,7 +205,7 @@ def measure_robot(name: str, quick: bool) -> dict[str, Any]:
     floors = floor_methods(records)
     tolerances = [TOLERANCE] * len(methods) + [FLOOR_TOLERANCE] * len(floors)
     measured = time_methods(
-        methods + floors, range(len(qs)), tolerances, QUICK if quick else FULL, f"{name}: "
+        methods + floors, range(len(qs)), tolerances, QUICK if quick else REPEATS, f"{name}: "
     )
     steps = {
         label: {k: float(np.median([c[k] for c in calls])) for k in (*STEPS, "total")}
@@ -237,10 +240,12 @@ def ratio(value: float, baseline: float | None) -> str:
 
 
 def steps_cell(steps: Mapping[str, float]) -> str:
-    """``kinematics 40.1 us (3%), ...``: each step's median and share of their sum."""
+    """``kinematics 40.1 us (3%), ...; total 1.20 ms``: each step's median, its share of
+    the steps' summed medians, and the median of the calls' totals."""
     parts = {k: v for k, v in steps.items() if k != "total"}
     total = sum(parts.values())
-    return ", ".join(f"{k} {format_time(v)} ({v / total:.0%})" for k, v in parts.items())
+    cells = ", ".join(f"{k} {format_time(v)} ({v / total:.0%})" for k, v in parts.items())
+    return f"{cells}; total {format_time(steps['total'])}"
 
 
 def render_robot(data: Mapping[str, Any]) -> tuple[str, Target]:
@@ -249,6 +254,7 @@ def render_robot(data: Mapping[str, Any]) -> tuple[str, Target]:
     ours = measured[BUDGET].timing.median
     drake = measured.get(DRAKE_REBUILT)
     drake_time = None if drake is None else drake.timing.median
+    drake_min = None if drake is None else drake.timing.min
     rows = [
         [name, spread(m.timing), f"{m.error:.1e}", ratio(m.timing.median, ours),
          ratio(m.timing.median, drake_time)]
@@ -270,14 +276,16 @@ def render_robot(data: Mapping[str, Any]) -> tuple[str, Target]:
         + f"\nCalls per budget (the floor's): {calls}.\n"
     )
     target_name = f"{data['robot']}: torque_budget / Drake script rebuilt per configuration"
-    if drake_time is None:
+    if drake_time is None or drake_min is None:
         target = Target(
             target_name, f"<= {DRAKE_GOAL:g}x", "not measured", False, data["drake"]["missing"]
         )
     else:
+        placing = measured[BUDGET_PLACING].timing.median / drake_time
         note = (
-            f"budget {format_time(ours)}, Drake {format_time(drake_time)} (held given to both); "
-            f"placing the object itself: {measured[BUDGET_PLACING].timing.median / drake_time:.2f}x"
+            f"medians: budget {format_time(ours)}, Drake {format_time(drake_time)} (the placed "
+            f"object given to both); placing the object itself: {placing:.2f}x; ratio of the "
+            f"minima: {measured[BUDGET].timing.min / drake_min:.2f}x"
         )
         target = Target.at_most(target_name, ours / drake_time, DRAKE_GOAL, note)
     return text, target

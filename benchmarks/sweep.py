@@ -433,9 +433,10 @@ def rates_table(data: Mapping[str, Any]) -> str:
     return table(["method", "configurations/s", "vs loop"], cells)
 
 
-def peers_section(peers: Mapping[str, Any]) -> tuple[str, float | None]:
-    """The peers' table and where their time goes; the sweep over Drake's updated programs
-    (None without Drake)."""
+def peers_section(peers: Mapping[str, Any]) -> tuple[str, tuple[float, float] | None]:
+    """The peers' table and where their time goes; the sweep's time per configuration
+    over Drake's updated programs', medians and minima over the rounds (None without
+    Drake)."""
     sweep = float(np.median(peers["sweep_per_configuration_s"]))
     rows = [["statics.sweep", format_time(sweep), "", "1.00x", ""]]
     for name, p in peers["peers"].items():
@@ -461,7 +462,12 @@ def peers_section(peers: Mapping[str, Any]) -> tuple[str, float | None]:
         + table(["method", "steps"], steps)
     )
     drake = peers["peers"].get(DRAKE_UPDATED)
-    return text, None if drake is None else sweep / float(np.median(drake["per_round_s"]))
+    if drake is None:
+        return text, None
+    return text, (
+        sweep / float(np.median(drake["per_round_s"])),
+        min(peers["sweep_per_configuration_s"]) / min(drake["per_round_s"]),
+    )
 
 
 def render(data: Mapping[str, Any]) -> Rendered:
@@ -486,7 +492,7 @@ def render(data: Mapping[str, Any]) -> Rendered:
     return Rendered(text, targets(data, drake_ratio))
 
 
-def targets(data: Mapping[str, Any], drake_ratio: float | None) -> list[Target]:
+def targets(data: Mapping[str, Any], drake_ratio: tuple[float, float] | None) -> list[Target]:
     """Rate, Drake, cluster and memory targets."""
     serial, cluster, memory = data["sweep"], data["cluster"], data["peak_memory_bytes"]
     drake_name = "sweep / Drake's updated programs, per configuration"
@@ -494,9 +500,9 @@ def targets(data: Mapping[str, Any], drake_ratio: float | None) -> list[Target]:
         drake = Target(drake_name, f"<= {DRAKE_GOAL:g}x", "not measured", False,
                        data["peers"]["drake_missing"])  # fmt: skip
     else:
-        drake = Target.at_most(
-            drake_name, drake_ratio, DRAKE_GOAL, "ur5_allegro, capacity included"
-        )
+        median, minimum = drake_ratio
+        note = f"ur5_allegro, capacity included; ratio of the rounds' minima {minimum:.2f}x"
+        drake = Target.at_most(drake_name, median, DRAKE_GOAL, note)
     return [
         Target(
             ">= 5000 configurations/s, one core", ">= 5000/s", f"{serial:.0f}/s", serial >= 5000

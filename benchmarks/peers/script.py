@@ -223,5 +223,6 @@ class Laps:
         self._last = now
 
     def medians(self, steps: Sequence[str]) -> dict[str, float]:
-        """Median time of each step over the calls so far."""
-        return {s: float(np.median([c.get(s, 0.0) for c in self.calls])) for s in steps}
+        """Median time of each step over the calls so far, and of their sum (``total``)."""
+        medians = {s: float(np.median([c.get(s, 0.0) for c in self.calls])) for s in steps}
+        return medians | {"total": float(np.median([sum(c.values()) for c in self.calls]))}
