@@ -112,7 +112,7 @@ def configurations(robot: robots.Assembly, count: int) -> list[np.ndarray]:
 
 
 def record_budget(robot: robots.Assembly, q: np.ndarray, held: HeldObject) -> list[list[Call]]:
-    """One budget's Pinocchio, PIQP and LAPACK calls, and its PIQP solutions.
+    """One budget's Pinocchio, PIQP and LAPACK calls (three lists).
 
     A budget runs once before, so that what is recorded is what every later budget
     of this thread makes (its ``pin.Data`` exists by then).
