@@ -104,8 +104,8 @@ def drake_missing() -> str | None:
     """None if pydrake imports, else why not."""
     try:
         drake()
-    except ImportError as error:
-        return f"Drake is not installed ({error}); `pip install drake` to measure it"
+    except (ImportError, OSError) as error:  # not installed, or a library it needs is missing
+        return f"Drake cannot be imported ({error}); `pip install drake` to measure it"
     return None
 
 
