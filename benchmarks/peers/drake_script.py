@@ -22,7 +22,9 @@ The min-norm QP and the capacity LP of :mod:`.script`: ``AddQuadraticCost``,
 ``AddLinearEqualityConstraint``, ``AddLinearConstraint`` (the cones; the torque
 bounds two-sided) and ``AddBoundingBoxConstraint``; ``Solve`` picks Clarabel for the
 QP and CLP for the LP (no Mosek licence); Clarabel at the library's tolerance
-(:data:`.script.CLARABEL_SETTINGS`). Two variants:
+(:data:`.script.CLARABEL_SETTINGS`). scipy is installed with the library (without it
+Drake pays a failed ``import scipy`` per constraint, about half its rebuild time). Two
+variants:
 
 - rebuilt: both programs built at every configuration and solved with ``Solve``;
 - updated: both built once; per configuration, the coefficients that depend on q
@@ -69,7 +71,6 @@ from benchmarks.peers.script import (
 STEPS = ("kinematics", "build", "solve")
 #: The names the script uses, by pydrake module.
 DRAKE_NAMES = {
-    "pydrake.common": ("configure_logging",),
     "pydrake.math": ("RigidTransform", "RollPitchYaw"),
     "pydrake.multibody.parsing": ("Parser",),
     "pydrake.multibody.plant": ("MultibodyPlant",),
