@@ -229,6 +229,13 @@ def _noop(_: Any, i: int) -> int:
     return i
 
 
+def _build(recipe: Callable[[], Any]) -> None:
+    """Build the recipe's robot on a worker and keep it there (``distributed.built``),
+    handing nothing back: ``client.run`` would otherwise pickle each worker's robot,
+    meshes included, back to the client (about 20 s for two ur5_allegro)."""
+    distributed.built(recipe)
+
+
 def cluster_speedup(assembly: Any, Q: np.ndarray, chunk: int, repeats: int) -> dict[str, float]:
     """Serial and cluster rates, each the best of ``repeats`` runs, and the round trip of
     an empty task."""
@@ -236,7 +243,7 @@ def cluster_speedup(assembly: Any, Q: np.ndarray, chunk: int, repeats: int) -> d
     client = distributed.local_client(2)
     try:
         recipe = functools.partial(robots.load, ROBOT)
-        client.run(distributed.built, recipe)  # every worker builds the robot before timing
+        client.run(_build, recipe)  # every worker builds the robot before timing
         statics.sweep(assembly, Q[:chunk], client=client, recipe=recipe, chunk_size=chunk)
         parallel = rate(
             lambda: statics.sweep(assembly, Q, chunk_size=chunk, client=client, recipe=recipe),
