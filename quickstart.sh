@@ -31,7 +31,7 @@ case "${1:-}" in
     fi
     .venv/bin/ruff check .
     .venv/bin/ruff format --check .
-    .venv/bin/mypy statics robots
+    .venv/bin/mypy statics robots benchmarks
     status=0
     .venv/bin/python -m pytest "$@" || status=$?
     if [ "$status" -eq 5 ]; then  # pytest's "no tests collected" is a failure here

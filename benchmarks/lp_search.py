@@ -13,7 +13,10 @@ the three objectives are budgeted too.
 
     python -m benchmarks.lp_search --samples 2000     # per robot (the full search)
 
-Exit status 1 if any budget is ``SOLVER_FAILED`` or any row disagrees.
+Exit status 1 if any budget is ``SOLVER_FAILED`` or any row disagrees. In the benchmark
+run (``python -m benchmarks``) it searches :data:`SAMPLES` configurations per robot
+(quick: :data:`QUICK_SAMPLES` on two robots); the targets are no failure and no
+disagreement.
 """
 
 from __future__ import annotations
@@ -23,12 +26,14 @@ import json
 import sys
 import time
 from collections import Counter
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 import robots
 import statics
+from benchmarks.report import Rendered, Target, doc_body, table
 from statics.manipulator.sweep import BUDGET_STATUSES, CAPACITY_STATUSES
 
 #: The robots searched.
@@ -37,6 +42,9 @@ ROBOTS = ("so101", "panda", "ur5_allegro", "allegro", "z1", "g1_dex3")
 FACTORS = (0.5, 1.0, 1.5)
 #: Largest difference between a sweep's row and its budget.
 TOLERANCE = 1e-9
+TITLE = "8. LP search: budgets that no solver decides"
+#: Configurations per robot in the benchmark run, and in its quick mode (two robots).
+SAMPLES, QUICK_SAMPLES = 500, 20
 
 
 def configurations(robot: robots.Assembly, n: int, seed: int) -> np.ndarray:
@@ -91,7 +99,8 @@ def check_sweep(robot: robots.Assembly, Q: np.ndarray, mass: float) -> dict[str,
         if disagreement(result, i, b) > TOLERANCE:
             bad.append(i)
     sweep_codes = Counter(BUDGET_STATUSES[c].name for c in result.status)
-    sweep_codes.update(f"capacity {CAPACITY_STATUSES[c].name}" for c in result.capacity_status)
+    codes = () if result.capacity_status is None else result.capacity_status
+    sweep_codes.update(f"capacity {CAPACITY_STATUSES[c].name}" for c in codes)
     return {"mass": mass, "budget": dict(statuses), "sweep": dict(sweep_codes), "disagree": bad}
 
 
@@ -120,7 +129,8 @@ def search(name: str, n: int, seed: int = 0) -> dict[str, Any]:
     robot = robots.load(name)
     Q = configurations(robot, n, seed)
     nominal = statics.sweep(robot, Q)
-    capacities = nominal.capacity[np.isfinite(nominal.capacity) & (nominal.capacity > 0)]
+    found = np.zeros(0) if nominal.capacity is None else nominal.capacity
+    capacities = found[np.isfinite(found) & (found > 0)]
     quantiles = np.quantile(capacities, (0.1, 0.5, 0.9)) if capacities.size else np.zeros(0)
     masses = [0.3, *sorted({float(f * c) for c in quantiles for f in FACTORS})]
     sweeps = [check_sweep(robot, Q, m) for m in masses]
@@ -137,6 +147,39 @@ def search(name: str, n: int, seed: int = 0) -> dict[str, Any]:
         "sweeps": sweeps,
         "at_capacity": dict(exact),
     }
+
+
+def measure(quick: bool) -> dict[str, Any]:
+    """The search on every robot (quick: a few configurations of two)."""
+    names, n = (ROBOTS[:2], QUICK_SAMPLES) if quick else (ROBOTS, SAMPLES)
+    start = time.perf_counter()
+    reports = [search(name, n) for name in names]
+    return {"reports": reports, "seconds": time.perf_counter() - start}
+
+
+def render(data: Mapping[str, Any]) -> Rendered:
+    """One row per robot; the targets: no budget undecided, no sweep row disagreeing."""
+    rows = [
+        [
+            r["robot"],
+            str(r["configurations"]),
+            str(r["budgets"]),
+            str(r["solver_failed"]),
+            str(r["disagreements"]),
+        ]
+        for r in data["reports"]
+    ]
+    header = ["robot", "configurations", "budgets", "SOLVER_FAILED", "sweep rows disagreeing"]
+    failed = sum(r["solver_failed"] for r in data["reports"])
+    disagree = sum(r["disagreements"] for r in data["reports"])
+    budgets = sum(r["budgets"] for r in data["reports"])
+    text = doc_body(__doc__) + "\n" + table(header, rows)
+    text += f"\n{budgets} budgets in {data['seconds']:.0f} s.\n"
+    targets = [
+        Target("budgets SOLVER_FAILED", "0", str(failed), failed == 0),
+        Target("sweep rows disagreeing with their budget", "0", str(disagree), disagree == 0),
+    ]
+    return Rendered(text, targets)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -30,7 +30,16 @@ from typing import Any
 
 from benchmarks.report import Report, json_ready, table
 
-BENCHMARKS = ("contact_qp", "resolve", "quality", "budget", "scaling", "sim", "sweep")
+BENCHMARKS = (
+    "contact_qp",
+    "resolve",
+    "quality",
+    "budget",
+    "scaling",
+    "sim",
+    "sweep",
+    "lp_search",
+)
 HERE = Path(__file__).resolve().parent
 #: Where the full run writes, and where the quick run does (ignored by git).
 RESULTS_OUT = HERE / "results"  # tracked: written only with --update-results
