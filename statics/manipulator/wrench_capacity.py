@@ -65,9 +65,12 @@ from statics.validation import as_array, freeze, read_only
 #: Name and version of the JSON document of :meth:`WrenchCapacity.to_dict`.
 CAPACITY_SCHEMA = "grasp-statics.capacity/1"
 #: The margins' search stops when its bounds are this close, relative to the largest
-#: support point (the heights are LP optima, exact to about 1e-12 at a certified vertex
-#: and to the interior-point tolerance on a face).
+#: support point (the heights are LP optima, exact to PIQP's tolerance).
 MARGIN_TOLERANCE = 1e-9
+#: The same with exact cones, whose slices are curved: the search's inner polytope
+#: approaches them only as fast as its facets shrink (their heights are second-order
+#: cone programs, exact to Clarabel's tolerance).
+EXACT_MARGIN_TOLERANCE = 1e-6
 #: Two support points closer than this, relative to the largest, are one point.
 SAME_POINT = 1e-9
 #: A halfspace row this small relative to the largest is round-off (a joint the
@@ -410,7 +413,8 @@ def margin(setup: steps.Setup, part: SlicePart, joint_names: Sequence[str]) -> M
     E = part.columns
     try:
         start = oracle.new_points(oracle.support(simplex_directions(3))[1])
-        found: InradiusSearch | None = inradius_search(oracle, start, tolerance=MARGIN_TOLERANCE)
+        tolerance = EXACT_MARGIN_TOLERANCE if setup.design.cones else MARGIN_TOLERANCE
+        found: InradiusSearch | None = inradius_search(oracle, start, tolerance=tolerance)
     except _Empty:
         found = None
         status: SearchStatus | None = SearchStatus.NOT_INTERIOR

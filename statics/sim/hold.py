@@ -6,7 +6,9 @@ object at its pose, and drives every joint with
 
     tau = clamp(tau_budget + kp (q_budget - q) - kd qdot, -limit, +limit)
 
-(the clamp by the actuators' ``forcerange`` at the effort limits). The
+(the clamp by the actuators' ``forcerange`` at the effort limits), with the budget's
+task wrench applied to the object all along (MuJoCo's ``xfrc_applied``: world axes, at
+its centre of mass, as the budget takes it). The
 budget's torques alone are an open-loop input that nothing keeps in
 equilibrium (a finger pressing on a sphere is unstable in position), so a
 light joint impedance is added: ``kp`` = 5 N m/rad (N/m for prismatic
@@ -187,6 +189,10 @@ def _settings(
     if kd < 0.0:
         raise InvalidValueError("kd", gains[1], "a finite damping >= 0")
     options = budget.options
+    if options.model.value not in CONDIM:
+        raise InvalidValueError(
+            "budget", options.model.value, "a grasp by friction (a rigid attachment cannot slip)"
+        )
     mu = options.mu if mu is None else _positive("mu", mu)  # the true friction, not mu / S
     gamma = options.gamma if gamma is None else as_real("gamma", gamma, "a torsional friction")
     if gamma < 0.0:
@@ -254,6 +260,8 @@ def _build(
     iv = np.array([model.joints[j].idx_v for j in range(1, model.njoints)])
     d.qpos[qpos] = budget.q[iq]
     d.ctrl[actuators] = budget.tau[iv]
+    object_body = m.body("object").id
+    d.xfrc_applied[object_body] = budget.options.task_wrench  # world axes, at its centre
     mujoco.mj_forward(m, d)
     tip_joints = [model.frames[c.frame_id].parentJoint for c in budget.held.contacts]
     palm = hand_joint(model, [c.frame_id for c in budget.held.contacts])
@@ -268,7 +276,7 @@ def _build(
         tau_ff=budget.tau[iv],
         limits=np.asarray(robot.effort_limits, dtype=float)[iv],
         palm_body=m.body(model.names[palm]).id if palm > 0 else 0,
-        object_body=m.body("object").id,
+        object_body=object_body,
         object_geom=m.geom("object").id,
         tip_bodies=[m.body(model.names[j]).id if j > 0 else 0 for j in tip_joints],
     )
