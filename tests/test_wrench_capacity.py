@@ -248,7 +248,8 @@ def test_the_closed_form_polytope_equals_the_support_lps_hull(attached):
     (two methods) give one polytope; with a payload's weight too."""
     assembly = attached["panda_payload"]
     capacity = statics.wrench_capacity(assembly, assembly.q_grasp, model="rigid", object_mass=2.0)
-    oracle = SliceOracle(capacity.setup, SlicePart.FORCE)
+    at = capacity.setup
+    oracle = SliceOracle(at.design, at.oRw, at.loads.w_ext, SlicePart.FORCE)
     start = oracle.new_points(oracle.support(simplex_directions(3))[1])
     points = hull_search(oracle, start, tolerance=1e-9)
     assert_same_polytope(capacity.force_polytope().vertices, points)

@@ -61,6 +61,8 @@ from statics.manipulator.budget.result import (
     friction_use,
 )
 from statics.manipulator.torques import ContactFrames, velocity_names
+from statics.manipulator.wrench_capacity import SlicePart, margin_value
+from statics.model.contacts import ContactModel
 from statics.model.grasp import Grasp
 from statics.solvers.vertex import VertexCache
 from statics.types import HeldObject, Robot
@@ -137,6 +139,9 @@ class Sweep:
         friction_utilisation: (N, k), against the TRUE mu and gamma (at most ``1 / S``).
         hyperstatic: (N,) the number of passive internal forces of each configuration's
             grasp (``TorqueBudget.passive_internal.dim``; 0: not hyperstatic).
+        force_margin, torque_margin: (N,) [N], [N m], the wrench capacity's margins
+            (``WrenchCapacity.force_margin.value``...; 0.0 where the object is not held,
+            NaN where an LP failed); None when the sweep ran without them.
         object_position: (N, 3) [m]; object_rotation: (N, 3, 3), world frame.
     """
 
@@ -159,6 +164,8 @@ class Sweep:
     capacity_quantity: str
     friction_utilisation: np.ndarray
     hyperstatic: np.ndarray
+    force_margin: np.ndarray | None
+    torque_margin: np.ndarray | None
     object_position: np.ndarray
     object_rotation: np.ndarray
 
@@ -224,6 +231,7 @@ class _Setup:
     hMo: pin.SE3
     replace_each: bool
     capacity: bool
+    wrench_margin: bool
     limits: np.ndarray
     options: BudgetOptions
 
@@ -243,6 +251,8 @@ class _Chunk:
     binding_contacts: np.ndarray
     friction_utilisation: np.ndarray
     hyperstatic: np.ndarray
+    force_margin: np.ndarray
+    torque_margin: np.ndarray
     object_position: np.ndarray
     object_rotation: np.ndarray
     placements: list[HeldObject]
@@ -261,6 +271,8 @@ class _Chunk:
             binding_contacts=np.zeros((n, k), dtype=bool),
             friction_utilisation=np.zeros((n, k)),
             hyperstatic=np.zeros(n, dtype=np.uint8),
+            force_margin=np.zeros(n),
+            torque_margin=np.zeros(n),
             object_position=np.zeros((n, 3)),
             object_rotation=np.zeros((n, 3, 3)),
             placements=[],
@@ -363,6 +375,12 @@ class _Engine:
         out.hyperstatic[s] = segment.design.passive.dim
         if self.setup.capacity:
             self._capacities(segment, s, T_s, g_s, loads, oRw, out)
+        if self.setup.wrench_margin:
+            for j, i in enumerate(range(s.start, s.stop)):
+                design = segment.design.at(T_s[j], g_s[j])
+                out.force_margin[i], out.torque_margin[i] = (
+                    margin_value(design, oRw[j], loads.w_ext[j], part) for part in SlicePart
+                )
 
     def _forces(
         self, segment: _Segment, T_s: np.ndarray, g_s: np.ndarray, W: np.ndarray
@@ -450,13 +468,18 @@ def _setup(
     options: BudgetOptions,
     replace_each: bool,
     capacity: bool,
+    wrench_margin: bool,
 ) -> _Setup:
     """The first configuration's inputs, object and hand pose, checked once here."""
     inputs = steps.check_inputs(robot, q0, held, options)
     first = steps.place(robot, inputs)
     kin = steps.kinematics(robot.model, steps.contact_frames(robot.model, first, options), q0)
     hMo = kin.wMh.actInv(first.wMo)
-    return _Setup(first, hMo, replace_each, capacity, inputs.limits, options)
+    if first.attached and options.model is not ContactModel.RIGID:
+        raise InvalidValueError(
+            "model", options.model.value, "'rigid' for an object bolted to the robot"
+        )
+    return _Setup(first, hMo, replace_each, capacity, wrench_margin, inputs.limits, options)
 
 
 def _checked_recipe(robot: Robot, client: Any, recipe: object) -> Recipe | None:
@@ -499,6 +522,7 @@ def sweep(
     *,
     replace_each: bool = False,
     capacity: bool = True,
+    wrench_margin: bool = False,
     chunk_size: int = SWEEP_CHUNK_SIZE,
     progress: bool = False,
     client: Any = None,
@@ -520,6 +544,8 @@ def sweep(
         options: the budget options of every configuration (:class:`BudgetOptions`).
         replace_each: place the object afresh at every q (``robot.place_object(q)``).
         capacity: also compute the capacity at every q (one more LP per q).
+        wrench_margin: also the force and torque margins of the wrench capacity at every
+            q (:func:`statics.wrench_capacity`: a search of some 20 LPs each).
         chunk_size: configurations per chunk (per task on a cluster).
         progress: a progress bar on stderr.
         client: a running ``dask.distributed.Client``: the chunks run on its workers.
@@ -541,13 +567,15 @@ def sweep(
     """
     options = BudgetOptions.of(options, **overrides)
     replace_each, capacity = as_flag("replace_each", replace_each), as_flag("capacity", capacity)
+    wrench_margin = as_flag("wrench_margin", wrench_margin)
     progress, size = as_flag("progress", progress), check_chunk_size(chunk_size)
     nq = check_robot("robot", robot).nq
     Q = as_real_array("Q", Q, (None, nq))  # an ndarray (a memmap) is not read here
     if len(Q) == 0:
         raise InvalidValueError("Q", Q.shape, f"at least one configuration (N >= 1, {nq})")
     checked_recipe = _checked_recipe(robot, client, recipe)
-    setup = _setup(robot, as_array("Q[0]", Q[0], (nq,)), held, options, replace_each, capacity)
+    q0 = as_array("Q[0]", Q[0], (nq,))
+    setup = _setup(robot, q0, held, options, replace_each, capacity, wrench_margin)
     slices = _checked_chunks(robot, setup, Q, size)
     within_limits = not options.allow_outside_limits
     chunks = ((setup, _checked(robot.model, Q, s, within_limits)) for s in slices)
@@ -595,6 +623,8 @@ def _gathered(robot: Robot, setup: _Setup, slices: list[slice], chunks: Any) -> 
         ),
         friction_utilisation=out.friction_utilisation,
         hyperstatic=out.hyperstatic,
+        force_margin=out.force_margin if setup.wrench_margin else None,
+        torque_margin=out.torque_margin if setup.wrench_margin else None,
         object_position=out.object_position,
         object_rotation=out.object_rotation,
     )

@@ -71,6 +71,9 @@ MARGIN_TOLERANCE = 1e-9
 #: approaches them only as fast as its facets shrink (their heights are second-order
 #: cone programs, exact to Clarabel's tolerance).
 EXACT_MARGIN_TOLERANCE = 1e-6
+#: Facets whose normals each step of the margins' search asks (fewer LPs than the
+#: epsilon's 4: a support LP costs more than a hull update).
+MARGIN_BATCH = 2
 #: Two support points closer than this, relative to the largest, are one point.
 SAME_POINT = 1e-9
 #: A halfspace row this small relative to the largest is round-off (a joint the
@@ -81,7 +84,10 @@ AXIS_LABELS = ("+Fx", "-Fx", "+Fy", "-Fy", "+Fz", "-Fz", "+Mx", "-Mx", "+My", "-
 #: The unit directions (12, 6) of the axes table: forces along, then torques about,
 #: each world axis, positive and negative.
 AXES = np.repeat(np.eye(6), 2, axis=0) * np.tile([1.0, -1.0], 6)[:, None]
-freeze(AXES)
+#: The directions that start a search: a regular simplex's vertices (a first hull of 4
+#: facets).
+SIMPLEX = simplex_directions(3)
+freeze(AXES, SIMPLEX)
 
 
 class WrenchStatus(enum.Enum):
@@ -224,20 +230,34 @@ class _Empty(Exception):
 
 class SliceOracle:
     """The support function of a slice of W (:class:`SlicePart`), one LP per direction,
-    batched over the directions with certified vertices (the oracle of
+    batched over the directions (the oracle of
     :func:`statics.analysis.quality.search.inradius_search`).
 
     The LP over ``x = (f, s, y)``: ``max y`` s.t. ``G f + R s = -w_ext`` (``R`` the
     slice's columns in the object's axes), ``C f = 0``, ``u . s - y = 0``, the cones,
     the normal-force floor, the joints, and ``|s_i| <= CAPACITY_CEILING``. A support
     point is known by its coordinates (points within :data:`SAME_POINT` are one).
+
+    Args:
+        design: the force problems' data at the configuration; oRw: the world axes in
+            the object's (3, 3); w_ext: the object's load (6,) (object axes).
+        part: the slice.
+
+    Every LP goes to PIQP (HiGHS where PIQP cannot decide): the optima of the search's
+    directions seldom recur, and certificates of kept vertices cost more than the LPs.
     """
 
-    def __init__(self, setup: steps.Setup, part: SlicePart) -> None:
-        d = setup.design
+    def __init__(
+        self,
+        design: steps.Design,
+        oRw: np.ndarray,
+        w_ext: np.ndarray,
+        part: SlicePart,
+    ) -> None:
+        d = design
         self.design, self.part, self.m = d, part, d.m
         E = part.columns
-        R = np.concatenate([setup.oRw @ E[:3], setup.oRw @ E[3:]])  # (6, 3), object axes
+        R = np.concatenate([oRw @ E[:3], oRw @ E[3:]])  # (6, 3), object axes
         m, p, n = d.m, len(d.C), d.m + 4
         A = np.zeros((7 + p, n))
         A[:6, :m], A[:6, m : m + 3], A[6 : 6 + p, :m] = d.G, R, d.C
@@ -249,7 +269,7 @@ class SliceOracle:
         C[faces + np.arange(k), d.normal] = -1.0
         C[faces + k :, m : m + 3] = np.vstack([np.eye(3), -np.eye(3)])
         rhs = np.concatenate([h, np.full(k, -d.f_min), np.full(6, CAPACITY_CEILING)])
-        b = np.concatenate([-setup.loads.w_ext, np.zeros(p + 1)])
+        b = np.concatenate([-w_ext, np.zeros(p + 1)])
         self._A, self._b, self._C, self._d = A, b, C, rhs
         self._c = np.zeros(n)
         self._c[-1] = -1.0
@@ -407,28 +427,47 @@ def extents(setup: steps.Setup, directions: np.ndarray, joint_names: Sequence[st
     )
 
 
+def slice_margin(
+    oracle: SliceOracle, start: np.ndarray = SIMPLEX
+) -> InradiusSearch | SearchStatus | None:
+    """The search for the inradius of the oracle's slice, from the support points along
+    the unit directions ``start`` (q, 3); NOT_INTERIOR for an empty slice, None when an
+    LP failed."""
+    tolerance = EXACT_MARGIN_TOLERANCE if oracle.design.cones else MARGIN_TOLERANCE
+    try:
+        points = oracle.new_points(oracle.support(start)[1])
+        return inradius_search(oracle, points, batch=MARGIN_BATCH, tolerance=tolerance)
+    except _Empty:
+        return SearchStatus.NOT_INTERIOR
+    except _Undecided:
+        return None
+
+
 def margin(setup: steps.Setup, part: SlicePart, joint_names: Sequence[str]) -> Margin:
     """The inradius of the ``part`` slice of W about the origin (:class:`Margin`)."""
-    oracle = SliceOracle(setup, part)
-    E = part.columns
-    try:
-        start = oracle.new_points(oracle.support(simplex_directions(3))[1])
-        tolerance = EXACT_MARGIN_TOLERANCE if setup.design.cones else MARGIN_TOLERANCE
-        found: InradiusSearch | None = inradius_search(oracle, start, tolerance=tolerance)
-    except _Empty:
-        found = None
-        status: SearchStatus | None = SearchStatus.NOT_INTERIOR
-    except _Undecided:
-        found, status = None, None
-    if found is None:
+    found = slice_margin(SliceOracle(setup.design, setup.oRw, setup.loads.w_ext, part))
+    if not isinstance(found, InradiusSearch):
         weakest = np.full(3, np.nan)
         freeze(weakest)
-        none = CapacityStatus.SOLVER_FAILED if status is None else CapacityStatus.NONE
+        none = CapacityStatus.SOLVER_FAILED if found is None else CapacityStatus.NONE
         return Margin(
-            part, -np.inf, -np.inf, weakest, Capacity(none, 0.0, "extra_load", (), ()), status
+            part, -np.inf, -np.inf, weakest, Capacity(none, 0.0, "extra_load", (), ()), found
         )
-    binding = extents(setup, (E @ found.weakest)[None], joint_names).capacity(0)
+    binding = extents(setup, (part.columns @ found.weakest)[None], joint_names).capacity(0)
     return Margin(part, found.lower, found.upper, found.weakest, binding, found.status)
+
+
+def margin_value(
+    design: steps.Design, oRw: np.ndarray, w_ext: np.ndarray, part: SlicePart
+) -> float:
+    """The margin [N or N m] of the ``part`` slice at one configuration (a sweep's): the
+    smaller bound, 0.0 when the origin is not inside the slice, NaN when an LP failed."""
+    found = slice_margin(SliceOracle(design, oRw, w_ext, part))
+    if found is None:
+        return np.nan
+    if not isinstance(found, InradiusSearch):
+        return 0.0
+    return max(min(found.lower, found.upper), 0.0)
 
 
 def slice_polytope(setup: steps.Setup, part: SlicePart) -> Polytope:
@@ -447,7 +486,7 @@ def slice_polytope(setup: steps.Setup, part: SlicePart) -> Polytope:
     if determined and np.linalg.matrix_rank(d.G) == 6:
         points = _halfspace_vertices(*_determined_halfspaces(setup, part))
     else:
-        oracle = SliceOracle(setup, part)
+        oracle = SliceOracle(setup.design, setup.oRw, setup.loads.w_ext, part)
         try:
             start = oracle.new_points(
                 oracle.support(np.vstack([AXES[:6, :3], simplex_directions(3)]))[1]
