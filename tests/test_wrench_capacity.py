@@ -349,3 +349,28 @@ def test_an_lp_piqp_calls_infeasible_is_decided(assemblies):
     decided = solve_lp(program)
     assert decided.status is SolverStatus.OPTIMAL and abs(decided.x[-1]) <= 1e-9
     assert capacity.axes.status[6] is CapacityStatus.BOUNDED and capacity.axes.value[6] == 0.0
+
+
+def test_the_sweeps_margins_are_the_wrench_capacitys(assemblies, rng):
+    assembly = assemblies["so101"]
+    Q = np.tile(assembly.q_grasp, (6, 1))
+    Q[1:, :5] += rng.uniform(-0.2, 0.2, size=(5, 5))
+    result = statics.sweep(assembly, Q, wrench_margin=True)
+    plain = statics.sweep(assembly, Q)
+    assert plain.force_margin is None and plain.torque_margin is None
+    for i in range(len(Q)):
+        capacity = statics.wrench_capacity(assembly, Q[i], result.held(i))
+        assert result.force_margin[i] == pytest.approx(capacity.force_margin.value, rel=1e-7)
+        assert result.torque_margin[i] == pytest.approx(capacity.torque_margin.value, rel=1e-7)
+
+
+def test_the_sweep_command_writes_the_margins_and_colours_by_them(tmp_path):
+    from statics.cli.main import main
+
+    out, plot = tmp_path / "sweep.csv", tmp_path / "map.png"
+    flags = ["--samples", "20", "--wrench-margin", "--no-progress"]
+    code = main(["sweep", "--robot", "so101", *flags, "--out", str(out), "--plot", str(plot)])
+    assert code == 0
+    header = out.read_text().splitlines()[0].split(",")
+    assert "force_margin_n" in header and "torque_margin_n_m" in header
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

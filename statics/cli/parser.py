@@ -384,6 +384,12 @@ def _sweep_parser(commands: Any) -> argparse.ArgumentParser:
         "--replace-each", action="store_true", help="place the object afresh at every q"
     )
     sweep.add_argument(
+        "--wrench-margin",
+        action="store_true",
+        help="also the wrench capacity's force and torque margins at every q (CSV columns; "
+        "--plot of --samples is then coloured by the force margin)",
+    )
+    sweep.add_argument(
         "--chunk-size",
         type=int,
         default=SWEEP_CHUNK_SIZE,

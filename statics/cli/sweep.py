@@ -73,6 +73,13 @@ def _summary(result: Sweep, elapsed: float, time_s: np.ndarray | None) -> None:
     capacity = result[k].capacity
     binding = "" if capacity is None else f" ({capacity.binding})"
     print(f"smallest capacity: {capacities[k]:.4g} kg at {at(k)}{binding}")
+    if result.force_margin is not None and result.torque_margin is not None:
+        for values, what, unit in (
+            (result.force_margin, "force", "N"),
+            (result.torque_margin, "torque", "N m"),
+        ):
+            k = int(np.nanargmin(values)) if not np.isnan(values).all() else 0
+            print(f"smallest {what} margin: {values[k]:.4g} {unit} at {at(k)}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -100,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
             Q,
             options=options,
             replace_each=args.replace_each,
+            wrench_margin=args.wrench_margin,
             chunk_size=args.chunk_size,
             progress=not args.no_progress,
             client=client,
@@ -113,7 +121,9 @@ def run(args: argparse.Namespace) -> int:
         if args.q_file is not None:
             print(f"Wrote {trajectory_plot(result, args.plot, time_s, name='--plot')}")
         else:
-            print(f"Wrote {workspace_plot(result, args.plot, name='--plot')}")
+            colour = "force_margin" if args.wrench_margin else "capacity"
+            plot = workspace_plot(result, args.plot, name="--plot", colour=colour)
+            print(f"Wrote {plot}")
     if np.any(result.status == BUDGET_STATUSES.index(BudgetStatus.SOLVER_FAILED)):
         return EXIT_UNDECIDED
     return EXIT_HOLDS if result.ok.all() else EXIT_DOES_NOT_HOLD

@@ -258,6 +258,9 @@ def result_columns(result: Sweep) -> dict[str, np.ndarray]:
         columns["capacity_status"] = np.array(
             [CAPACITY_STATUSES[c].value for c in result.capacity_status]
         )
+    if result.force_margin is not None and result.torque_margin is not None:
+        columns["force_margin_n"] = result.force_margin
+        columns["torque_margin_n_m"] = result.torque_margin
     for axis, values in zip("xyz", result.object_position.T):
         columns[f"object_{axis}"] = values
     for name, values in zip(result.joint_names, result.utilisation.T):

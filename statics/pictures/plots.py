@@ -116,35 +116,50 @@ def trajectory_plot(
     return target
 
 
-def workspace_plot(result: Sweep, path: str | Path, *, name: str = "path") -> Path:
-    """Capacity at each object position: a 3-D scatter and its projections on the
-    horizontal (x-y) and two vertical (x-z, y-z) planes, coloured by capacity.
-    ``name`` names the path in errors (``--plot`` on the command line).
+def workspace_plot(
+    result: Sweep, path: str | Path, *, name: str = "path", colour: str = "capacity"
+) -> Path:
+    """The capacity (or the wrench capacity's force margin) at each object position: a
+    3-D scatter and its projections on the horizontal (x-y) and two vertical (x-z, y-z)
+    planes, coloured by it. ``name`` names the path in errors (``--plot`` on the command
+    line); ``colour``: ``"capacity"`` or ``"force_margin"``.
 
     Raises:
         PathError: ``path`` is not a writable ``.png`` file name (before drawing), or the
             write failed.
+        InvalidValueError: a sweep without the values to colour by.
     """
     target = png_path(name, path)
     plt = _pyplot()
-    if result.capacity is None:
-        raise InvalidValueError("result.capacity", None, "a sweep run with capacity=True")
-    p, c = result.object_position, result.capacity
+    if colour == "force_margin":
+        if result.force_margin is None:
+            raise InvalidValueError(
+                "result.force_margin", None, "a sweep run with wrench_margin=True"
+            )
+        c, label, what = result.force_margin, "force margin [N]", "force margin"
+    elif colour == "capacity":
+        if result.capacity is None:
+            raise InvalidValueError("result.capacity", None, "a sweep run with capacity=True")
+        unit = "kg" if result.capacity_quantity == "mass" else "scale"
+        c, label, what = result.capacity, f"capacity [{unit}]", "capacity"
+    else:
+        raise InvalidValueError("colour", colour, "'capacity' or 'force_margin'")
+    p = result.object_position
     figure = plt.figure(figsize=(11, 9))
     scatter_3d = figure.add_subplot(2, 2, 1, projection="3d")
     points = scatter_3d.scatter(p[:, 0], p[:, 1], p[:, 2], c=c, cmap="viridis", s=8)
-    scatter_3d.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title="capacity in 3-D")
+    scatter_3d.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title=f"{what} in 3-D")
     for n, (a, b, title) in enumerate(
         ((0, 1, "top (x-y)"), (0, 2, "side (x-z)"), (1, 2, "front (y-z)"))
     ):
         axis = figure.add_subplot(2, 2, n + 2)
-        order = np.argsort(c)  # the largest capacities drawn on top
+        order = np.argsort(c)  # the largest values drawn on top
         axis.scatter(p[order, a], p[order, b], c=c[order], cmap="viridis", s=8)
         axis.set(xlabel=f"{'xyz'[a]} [m]", ylabel=f"{'xyz'[b]} [m]", title=title, aspect="equal")
-    unit = "kg" if result.capacity_quantity == "mass" else "scale"
-    figure.colorbar(points, ax=figure.axes, shrink=0.6, label=f"capacity [{unit}]")
-    figure.suptitle(f"{result.robot}: capacity over {len(result)} configurations")
-    figure.subplots_adjust(hspace=0.35, wspace=0.3)
+    figure.subplots_adjust(hspace=0.35, wspace=0.3, right=0.85)
+    bar = figure.add_axes((0.89, 0.2, 0.02, 0.6))  # beside the plots, not over one
+    figure.colorbar(points, cax=bar, label=label)
+    figure.suptitle(f"{result.robot}: {what} over {len(result)} configurations")
     try:
         _save(figure, name, target, 100)
     finally:
