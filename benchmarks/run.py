@@ -39,6 +39,7 @@ BENCHMARKS = (
     "sim",
     "sweep",
     "lp_search",
+    "capacity",
 )
 HERE = Path(__file__).resolve().parent
 #: Where the full run writes, and where the quick run does (ignored by git).
@@ -57,6 +58,7 @@ PACKAGES = (
     "matplotlib",
     "mujoco",
     "drake",
+    "pycapacity",
 )
 #: The run's environment, beside the benchmarks' JSON files (for ``--render``).
 RUN_FILE = "run.json"

@@ -84,6 +84,7 @@ from statics.manipulator.wrench_capacity import (
     Support,
     WrenchCapacity,
     WrenchStatus,
+    force_polytope,
     wrench_capacity,
 )
 from statics.model.cones import (
@@ -190,6 +191,7 @@ __all__ = [
     "evaluate_grasps_chunked",
     "ferrari_canny",
     "force_closure",
+    "force_polytope",
     "form_closure",
     "friction_utilisation",
     "gravity_wrench",

@@ -57,7 +57,7 @@ from statics.manipulator.budget.objectives import utilisation_lp
 from statics.manipulator.budget.options import BudgetOptions
 from statics.manipulator.budget.result import CAPACITY_CEILING, Capacity, CapacityStatus
 from statics.manipulator.torques import velocity_names
-from statics.solvers import SolverStatus, highs_lp
+from statics.solvers import QuadraticProgram, SolverStatus, solve_lp
 from statics.solvers.vertex import LpBatch
 from statics.types import HeldObject, Robot
 from statics.validation import as_array, freeze, read_only
@@ -530,9 +530,11 @@ def _halfspace_vertices(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     n = A.shape[1]
     c = np.zeros(n + 1)
     c[-1] = -1.0  # max t: the ball of radius t about the centre inside every halfspace
-    centre = highs_lp(
-        c, A_ub=np.hstack([A, norms[:, None]]), b_ub=b, bounds=[(None, None)] * n + [(0.0, None)]
+    lower, upper = np.r_[np.full(n, -np.inf), 0.0], np.full(n + 1, np.inf)
+    program = QuadraticProgram(
+        np.zeros((n + 1, n + 1)), c, None, None, np.hstack([A, norms[:, None]]), b, lower, upper
     )
+    centre = solve_lp(program, "Chebyshev centre")
     if centre.status is not SolverStatus.OPTIMAL:
         return np.zeros((0, n))
     if centre.x[-1] <= SAME_POINT * max(1.0, float(np.abs(centre.x[:n]).max())):
@@ -617,3 +619,23 @@ def wrench_capacity(
         timings=clock.total(),
         setup=at,
     )
+
+
+def force_polytope(
+    robot: Robot,
+    q: npt.ArrayLike,
+    held: HeldObject | None = None,
+    options: BudgetOptions | None = None,
+    **overrides: Any,
+) -> Polytope:
+    """The extra forces [N] (world axes, at the object's centre, no extra torque) that
+    the robot resists holding an object at q: ``wrench_capacity(...).force_polytope()``
+    without the extents and margins. With a rigid attachment (``model="rigid"``), minus
+    the arm's force polytope with gravity as its bias (module docstring).
+
+    Raises:
+        UnknownNameError, InvalidValueError, ShapeError, NonFiniteError: as the budget;
+        SolverError: a support LP failed.
+    """
+    options = BudgetOptions.of(options, **overrides)
+    return slice_polytope(steps.setup(robot, q, held, options, steps.Clock()), SlicePart.FORCE)
