@@ -53,6 +53,9 @@ class ClarabelProblem:
         program: the equalities, inequalities, bounds and cost.
         cones: the blocks ``M_i`` (k_i, n), k_i >= 2: ``M_i x`` in Q^{k_i}.
         name: what the problem computes, in messages.
+        varying: the entries of ``[A; G]`` (p + g, n) that :meth:`update` may change
+            (kept in Clarabel's sparsity pattern even where they are zero here, so that
+            a family of problems of one structure is set up once); None: none.
 
     Raises:
         MissingDependencyError: Clarabel is not installed.
@@ -60,7 +63,12 @@ class ClarabelProblem:
     """
 
     def __init__(
-        self, program: QuadraticProgram, cones: Sequence[np.ndarray], *, name: str = "conic"
+        self,
+        program: QuadraticProgram,
+        cones: Sequence[np.ndarray],
+        *,
+        name: str = "conic",
+        varying: np.ndarray | None = None,
     ) -> None:
         clarabel = _clarabel()
         self.name, self.solver = name, "clarabel"
@@ -88,10 +96,18 @@ class ClarabelProblem:
         kinds: list[Any] = [clarabel.ZeroConeT(self._p)] if self._p else []
         kinds += [clarabel.NonnegativeConeT(self._q)] if self._q else []
         kinds += [clarabel.SecondOrderConeT(len(M)) for M in cones]
+        matrix = np.vstack([A, inequalities, *(-M for M in cones)])
+        pattern = matrix != 0.0
+        if varying is not None:
+            pattern[: len(A) + len(G)] |= varying
+        self._matrix = matrix
+        self._cols, self._rows = np.nonzero(pattern.T)  # Clarabel's (CSC) order of entries
         self._solver = clarabel.DefaultSolver(
             sp.csc_matrix(np.triu(program.P)),
             np.array(program.c, dtype=float),
-            sp.csc_matrix(np.vstack([A, inequalities, *(-M for M in cones)])),
+            sp.csc_matrix(
+                (matrix[self._rows, self._cols], (self._rows, self._cols)), shape=matrix.shape
+            ),
             self._b.copy(),
             kinds,
             _settings(clarabel),
@@ -107,8 +123,11 @@ class ClarabelProblem:
         h: np.ndarray | None = None,
         x_lower: np.ndarray | None = None,
         x_upper: np.ndarray | None = None,
+        A: np.ndarray | None = None,
+        G: np.ndarray | None = None,
     ) -> None:
-        """New right-hand sides, bounds or linear cost; the matrices stay as set up."""
+        """New right-hand sides, bounds, linear cost, or matrices ``A`` (p, n) and ``G``
+        (g, n) that differ from the first only in the ``varying`` entries."""
         p, g = self._p, self._h
         if b is not None:
             self._b[:p] = b
@@ -122,6 +141,12 @@ class ClarabelProblem:
         data: dict[str, np.ndarray] = {"b": self._b}
         if c is not None:
             data["q"] = np.asarray(c, dtype=float)
+        if A is not None or G is not None:
+            if A is not None:
+                self._matrix[:p] = A
+            if G is not None:
+                self._matrix[p : p + g] = G
+            data["A"] = self._matrix[self._rows, self._cols]
         self._solver.update(**data)
 
     def solve(self) -> Solution:

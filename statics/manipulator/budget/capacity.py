@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from statics.manipulator.budget.objectives import solve
+from statics.manipulator.budget.objectives import conic_problem
 from statics.manipulator.budget.options import BudgetOptions
 from statics.manipulator.budget.result import CAPACITY_CEILING, Capacity, CapacityStatus
 from statics.manipulator.budget.steps import BINDING_TOLERANCE, Design, Loads, to_object
@@ -102,12 +102,16 @@ def solve_capacity(
 
 def solve_conic(d: Design, lps: LpBatch) -> tuple[list[CapacityStatus], np.ndarray]:
     """Status and optimum of each capacity problem with the exact cones (second-order cone
-    programs in Clarabel, one by one: no vertex to certify)."""
+    programs in Clarabel: no vertex to certify), one problem set up for all and updated
+    with each one's matrices and right-hand sides (one sparsity pattern: the entries that
+    differ among them are kept in it)."""
     statuses, X = [], np.zeros((len(lps), len(lps.c)))
-    n = len(lps.c)
+    varying = np.vstack([np.any(lps.A != lps.A[0], axis=0), np.any(lps.C != lps.C[0], axis=0)])
+    problem = conic_problem(d, lps, varying)
     for i in range(len(lps)):
-        program = QuadraticProgram(np.zeros((n, n)), lps.c, lps.A[i], lps.b[i], lps.C[i], lps.d[i])
-        solution = solve(d, program, "capacity")
+        if i:
+            problem.update(A=lps.A[i], G=lps.C[i], b=lps.b[i], h=lps.d[i])
+        solution = problem.solve()
         if solution.status is SolverStatus.INFEASIBLE:
             statuses.append(CapacityStatus.NONE)
         elif not solution:

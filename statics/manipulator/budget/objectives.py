@@ -38,6 +38,7 @@ from statics.solvers import (
     SolverStatus,
     solve_lp,
 )
+from statics.solvers.vertex import LpBatch
 
 #: Utilisation added to the torque-aware LP optimum when choosing the min-norm forces among them.
 TORQUE_AWARE_SLACK = 1e-7
@@ -91,14 +92,28 @@ def solve(
         if np.any(program.P):
             return PiqpProblem(program, name=name).solve()
         return solve_lp(program, name)
-    n, blocks = len(program.c), []
+    return ClarabelProblem(program, cone_blocks(d, len(program.c), shift), name=name).solve()
+
+
+def cone_blocks(d: Design, n: int, shift: np.ndarray | None = None) -> list[np.ndarray]:
+    """The design's second-order cone blocks over ``x`` (n,) of which ``f`` comes first
+    (``M_i (f - y shift)`` in the cone if ``shift``, ``y = x[m]``)."""
+    blocks = []
     for M in d.cones:
         block = np.zeros((len(M), n))
         block[:, : d.m] = M
         if shift is not None:
             block[:, d.m] = -(M @ shift)
         blocks.append(block)
-    return ClarabelProblem(program, blocks, name=name).solve()
+    return blocks
+
+
+def conic_problem(d: Design, lps: LpBatch, varying: np.ndarray) -> ClarabelProblem:
+    """The first of ``lps`` (over ``x = (f, ...)``) with the design's exact cones in
+    Clarabel, ``varying`` the entries of ``[A; C]`` its updates may change."""
+    n = len(lps.c)
+    program = QuadraticProgram(np.zeros((n, n)), lps.c, lps.A[0], lps.b[0], lps.C[0], lps.d[0])
+    return ClarabelProblem(program, cone_blocks(d, n), name="capacity", varying=varying)
 
 
 def utilisation_lp(d: Design, w_ext: np.ndarray) -> Solution:
