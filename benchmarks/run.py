@@ -40,6 +40,7 @@ BENCHMARKS = (
     "sweep",
     "lp_search",
     "capacity",
+    "exact",
 )
 HERE = Path(__file__).resolve().parent
 #: Where the full run writes, and where the quick run does (ignored by git).

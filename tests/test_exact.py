@@ -165,3 +165,27 @@ def test_exact_force_closure_agrees_with_an_independent_socp():
         cp.Problem(cp.Maximize(s), cons).solve(**SOCP)
         assert internal.margin == pytest.approx(float(s.value), abs=1e-7)
         assert bool(statics.force_closure(grasp, approximation="exact")) is internal.exists
+
+
+def test_the_readmes_table_of_default_against_exact(assemblies):
+    """The README's table of inner, exact and outer capacities at q_grasp is the library's."""
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "README.md").read_text()
+    lines = text.split("<!-- exact-cone table -->\n", 1)[1].splitlines()
+    table = lines[2 : next(i for i, line in enumerate(lines) if not line.startswith("|"))]
+    rows = [line.strip("|").split("|") for line in table]
+    assert [r[0].strip() for r in rows] == list(statics_robots())
+    for cells in rows:
+        name, inner, exact, ratio, outer = (c.strip() for c in cells)
+        asm = assemblies[name]
+        b = statics.torque_budget(asm, asm.q_grasp, cone="exact")
+        low, high = b.bracket.capacity
+        assert (inner, exact, outer) == tuple(f"{v:.4f}" for v in (low, b.capacity.value, high))
+        assert ratio == f"{low / b.capacity.value:.3f}"
+
+
+def statics_robots():
+    import robots
+
+    return robots.available()
