@@ -559,36 +559,6 @@ def freeze(*arrays: np.ndarray) -> None:
         array.flags.writeable = False
 
 
-def trusted(cls: type[_T], fields: dict[str, Any]) -> _T:
-    """An instance of the frozen dataclass ``cls`` from fields the library has just made
-    valid (fresh read-only arrays...): equal to ``cls(**fields)`` but without running its
-    ``__init__`` and ``__post_init__`` (the hot paths of re-solves; a dict, not keywords,
-    costs less to pass). A :class:`PoseField` is given as its read-only ``(R, p)`` arrays,
-    the form the field keeps."""
-    instance = object.__new__(cls)
-    slots = _POSE_SLOTS.get(cls)
-    if slots is None:
-        slots = _POSE_SLOTS[cls] = _pose_slots(cls)
-    if slots:
-        fields = {slots.get(name, name): value for name, value in fields.items()}
-    instance.__dict__.update(fields)
-    return instance
-
-
-def _pose_slots(cls: type) -> dict[str, str]:
-    """Where each :class:`PoseField` of ``cls`` keeps its ``(R, p)``: name -> key."""
-    return {
-        name: value.slot
-        for klass in reversed(cls.__mro__)
-        for name, value in vars(klass).items()
-        if isinstance(value, PoseField)
-    }
-
-
-#: :func:`_pose_slots` of the classes :func:`trusted` has built.
-_POSE_SLOTS: dict[type, dict[str, str]] = {}
-
-
 class PoseField:
     """A dataclass field holding a pose as read-only ``(R, p)`` arrays.
 
