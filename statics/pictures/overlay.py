@@ -43,7 +43,7 @@ def with_overlays(page: str, legend: str, labels: Mapping[str, tuple[str, str]])
     """``page`` (a meshcat static page) with the overlay CSS, ``legend`` and ``labels``.
 
     ``labels`` maps a label's scene-node name to its text and its extra CSS
-    class (``"warning"``, ``"unloaded"`` or ``""``); ``legend`` is
+    class (``"warning"``, ``"unloaded"``, ``"extent"``, ``"margin"`` or ``""``); ``legend`` is
     :func:`legend_html`'s block, or ``""`` for none. They go before the
     page's last ``</body>``.
     """
@@ -69,6 +69,8 @@ body { overflow: hidden; }
   font: bold 13px sans-serif; color: #000; }
 .label.unloaded { border-style: dashed; border-color: rgb(128,128,128); }
 .label.warning { border-color: rgb(255,120,0); }
+.label.extent { border-color: rgb(0,110,80); font-weight: normal; font-size: 12px; }
+.label.margin { border-color: rgb(0,110,80); }
 </style>
 """
 
@@ -80,7 +82,9 @@ _LABEL_SCRIPT = """<script>
   function place() {
     var camera = viewer.camera, point = camera.position.clone();
     labels.forEach(function (label) {
-      var node = viewer.scene_tree.find(["meshcat", "labels", label.dataset.node]).object;
+      // A name "a/b" is the node labels/a/b (meshcat splits paths at "/").
+      var path = ["meshcat", "labels"].concat(label.dataset.node.split("/"));
+      var node = viewer.scene_tree.find(path).object;
       node.getWorldPosition(point);
       point.project(camera);
       label.style.left = ((point.x + 1) / 2 * pane.clientWidth) + "px";

@@ -41,9 +41,25 @@ from statics.validation import as_array, as_se3, freeze, output_path, write_atom
 #: Vertical field of view of the camera [deg] (meshcat's default is 75).
 CAMERA_FOV_DEG = 40.0
 #: The scene's groups, in the order of the ``Scene.add_*`` methods that draw an item
-#: ``name`` at ``<group>/<name>``: object, contact frame, friction cone, force arrow,
-#: torque arrow, marker, label.
-GROUPS = ("objects", "frames", "cones", "forces", "torques", "markers", "lines", "labels")
+#: ``name`` at ``<group>/<name>``: object, polytope, contact frame, friction cone, force
+#: arrow, torque arrow, marker, dashed line, label.
+GROUPS = (
+    "objects",
+    "polytopes",
+    "frames",
+    "cones",
+    "forces",
+    "torques",
+    "markers",
+    "lines",
+    "labels",
+)
+#: Faces of a polytope drawn in :meth:`Scene.add_polytope` meeting at more than this
+#: angle [deg] get an edge line (coplanar triangles of one facet never do).
+CREASE_DEG = 20.0
+#: A polytope of more edge lines than this is drawn shaded only: the lines of a hull
+#: of many small facets would hide what is inside it.
+MAX_EDGE_LINES = 200
 #: Dashes of a dashed line, and the fraction of each period that is drawn.
 DASHES, DASH_FILL = 9, 0.55
 
@@ -80,6 +96,32 @@ def _cone_mesh(radius: float, height: float, sides: int) -> mg.TriangularMeshGeo
     j = np.arange(sides)
     faces = np.column_stack([np.zeros(sides, dtype=int), 1 + j, 1 + (j + 1) % sides])
     return mg.TriangularMeshGeometry(np.vstack([np.zeros(3), ring]), faces)
+
+
+def _outward(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """The triangles of a convex hull (qhull orients them arbitrarily) wound so that
+    each normal points away from the centroid of the hull's vertices, an inside point."""
+    a, b, c = (vertices[triangles[:, k]] for k in range(3))
+    inside = vertices[np.unique(triangles)].mean(axis=0)
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a - inside) < 0.0
+    return np.where(inward[:, None], triangles[:, [0, 2, 1]], triangles)
+
+
+def _crease_edges(vertices: np.ndarray, triangles: np.ndarray, crease_deg: float) -> np.ndarray:
+    """The edges (e, 2) of a triangulated surface, its triangles wound alike, where they
+    meet at more than ``crease_deg``, and its border edges (of one triangle)."""
+    a, b, c = (vertices[triangles[:, k]] for k in range(3))
+    n = np.cross(b - a, c - a)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    pairs = np.sort(triangles[:, [[0, 1], [1, 2], [2, 0]]].reshape(-1, 2), axis=1)
+    owner = np.repeat(np.arange(len(triangles)), 3)
+    edges, inverse, count = np.unique(pairs, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    order = np.argsort(inverse, kind="stable")
+    first = np.cumsum(count) - count  # each edge's first and last owner, in ``order``
+    t1, t2 = owner[order[first]], owner[order[first + count - 1]]
+    keep = (count != 2) | (np.einsum("ij,ij->i", n[t1], n[t2]) < np.cos(np.radians(crease_deg)))
+    return edges[keep]
 
 
 def _triangles(geometry: Any) -> tuple[np.ndarray, np.ndarray] | None:
@@ -311,6 +353,48 @@ class Scene:
         self._points[f"objects/{name}"] = [
             wMo.translation + extent * e for e in np.vstack([np.eye(3), -np.eye(3)])
         ]
+
+    def add_polytope(
+        self,
+        name: str,
+        vertices_w: npt.ArrayLike,
+        triangles: npt.ArrayLike,
+        color: Color = (0.1, 0.65, 0.45),
+        opacity: float = 0.3,
+        crease_deg: float = CREASE_DEG,
+        max_edges: int = MAX_EDGE_LINES,
+    ) -> None:
+        """Draw a convex polytope, its hull's ``triangles`` (t, 3) indices into
+        ``vertices_w`` (n, 3) [m]: a translucent surface shaded flat, each facet in one
+        tone, and the edges where facets meet at more than ``crease_deg`` as lines of the
+        colour darkened, unless there are more than ``max_edges`` of them. No triangle
+        draws nothing.
+        """
+        V = as_array("vertices_w", vertices_w, (None, 3))
+        T = np.asarray(triangles)
+        if T.ndim != 2 or T.shape[1:] != (3,) or not np.issubdtype(T.dtype, np.integer):
+            raise InvalidValueError("triangles", T.shape, "(t, 3) integer indices")
+        if T.size and (T.min() < 0 or T.max() >= len(V)):
+            raise InvalidValueError(
+                "triangles", (int(T.min()), int(T.max())), "indices of vertices_w"
+            )
+        node = self._node("polytopes", name)
+        node.delete()
+        self._points.pop(f"polytopes/{name}", None)
+        if not len(T):
+            return
+        T = _outward(V, T)
+        rgb = as_rgb("color", color)
+        surface = material(rgb, opacity, emissive=hex_code(0.15 * rgb))
+        node["faces"].set_object(shaded_mesh(V, T, crease_deg=0.1, packed=False), surface)
+        node["faces"]["<object>"].set_property("renderOrder", -1)  # under the cones and arrows
+        edges = _crease_edges(V, T, crease_deg)
+        if 0 < len(edges) <= max_edges:
+            lines = mg.PointsGeometry(V[edges].reshape(-1, 3).T.astype(np.float32))
+            node["edges"].set_object(
+                mg.LineSegments(lines, mg.LineBasicMaterial(color=hex_code(0.5 * rgb), opacity=0.4))
+            )
+        self._points[f"polytopes/{name}"] = list(V[np.unique(T)])
 
     def add_contact_frame(self, name: str, wMc: pin.SE3 | npt.ArrayLike, length: float) -> None:
         """Draw contact frame c as x, y, z arrows (red, green, blue) of ``length`` [m]."""

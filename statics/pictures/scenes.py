@@ -138,6 +138,15 @@ class _GraspDrawing:
             f_n = float(F_c[2])
             unloaded = f_n < UNLOADED_BELOW_N
             scene.add_contact_frame(name, wMc, 0.6 * min_height)
+            outside = wMc.act(np.array([0.0, 0.0, -0.5 * min_height]))  # off the fingertip
+            if not c.model.has_cone:  # a rigid attachment: any wrench, no cone to draw
+                force_w, torque = wMc.rotation @ F_c[:3], F_c[3:]
+                scene.add_force_arrow(
+                    name, wMc.translation, force_w, scale, ARROW_NEUTRAL, on_top=True
+                )
+                text = f"{name}: {np.linalg.norm(F_c[:3]):.2f} N, {np.linalg.norm(torque):.2f} N m"
+                scene.add_label(name, outside, f"{text} (bolted)")
+                continue
             if c.model.value != "frictionless":
                 scene.add_friction_cone(
                     name,
@@ -149,7 +158,6 @@ class _GraspDrawing:
                     color=NEUTRAL_COLOR if unloaded else CONE_COLOR,
                     opacity=0.25 if unloaded else 0.35,
                 )
-            outside = wMc.act(np.array([0.0, 0.0, -0.5 * min_height]))  # off the fingertip
             if unloaded:
                 scene.add_marker(name, wMc.translation, 0.12 * min_height, NEUTRAL_COLOR)
                 scene.add_label(name, outside, f"{name}: unloaded, 0 N", "unloaded")
@@ -183,11 +191,17 @@ def _legend(
     unloaded: bool,
     warnings: bool,
     safety_factor: float = 1.0,
+    cones: bool = True,
 ) -> list[tuple[str, tuple[float, float, float] | str]]:
+    """The legend's entries; without ``cones`` (a rigid attachment) no cone or friction."""
     scale_text = f"grey below {100 * NEUTRAL_BELOW:.0f} %, amber 65 %, red 100 %"
     entries: list[tuple[str, tuple[float, float, float] | str]] = []
     if links:
         entries.append((f"link: joint torque / limit, {scale_text}", _gradient(NEUTRAL_COLOR)))
+    if not cones:
+        attachment = f"arrow: the attachment's force on the object, {1e3 * scale:.1f} mm per N"
+        same = ("gravity and task load on the object, same scale", EXTERNAL_FORCE_COLOR)
+        return [*entries, (attachment, ARROW_NEUTRAL), same]
     entries += [
         (f"arrow: contact friction use, {scale_text}", _gradient(ARROW_NEUTRAL)),
         (
@@ -327,24 +341,31 @@ class BudgetScene(Scene):
             self.add_label(
                 f"link/{c.link}", outside, f"{c.link}: touches, not in budget", "warning"
             )
+        self.set_legend(*self.legend(budget, scale, bool(link_contacts)))
+
+    def legend(
+        self, budget: TorqueBudget, scale: float, warnings: bool
+    ) -> tuple[list[tuple[str, tuple[float, float, float] | str]], str, list[str]]:
+        """The legend's entries, title and notes of ``budget`` drawn at ``scale`` m per N
+        (``warnings``: contacts on other links are drawn)."""
         title = (
             f"{budget.status.name}: most loaded joint {budget.most_loaded_joint} at "
             f"{100 * np.max(budget.utilisation):.0f} % of its limit"
         )
         contact = budget.forces.grasp.contacts[0]
-        self.set_legend(
-            _legend(
-                budget.forces.edges,
-                contact.mu,
-                scale,
-                links=True,
-                unloaded=_any_unloaded(budget.forces),
-                warnings=bool(link_contacts),
-                safety_factor=budget.options.safety_factor,
-            ),
-            title=title,
-            notes=["Arrows show through the fingers; labels: normal force, friction use."],
+        cones = contact.model.has_cone
+        entries = _legend(
+            budget.forces.edges,
+            contact.mu,
+            scale,
+            links=True,
+            unloaded=cones and _any_unloaded(budget.forces),
+            warnings=warnings,
+            safety_factor=budget.options.safety_factor,
+            cones=cones,
         )
+        note = "labels: normal force, friction use" if cones else "label: force and torque"
+        return entries, title, [f"Arrows show through the fingers; {note}."]
 
 
 def budget_scene(
