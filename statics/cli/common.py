@@ -11,18 +11,21 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
+import math
 import os
 import sys
 import time
 from collections.abc import Callable, Iterator
-from typing import Any
+from typing import Any, TextIO
 
 from statics import distributed
 from statics.exceptions import InvalidValueError
 from statics.limits import MAX_LOAD
-from statics.manipulator.budget import BudgetStatus, TorqueBudget
+from statics.manipulator.budget import BudgetStatus, CapacityStatus, TorqueBudget
+from statics.manipulator.wrench_capacity import WrenchCapacity, WrenchStatus
 from statics.pictures.plots import png_path
-from statics.validation import as_timeout, output_path
+from statics.validation import as_timeout, output_path, write_atomic
 
 #: Exit status: holds, does not hold, bad input, could not decide.
 EXIT_HOLDS, EXIT_DOES_NOT_HOLD, EXIT_BAD_INPUT, EXIT_UNDECIDED = 0, 1, 2, 3
@@ -30,6 +33,9 @@ EXIT_HOLDS, EXIT_DOES_NOT_HOLD, EXIT_BAD_INPUT, EXIT_UNDECIDED = 0, 1, 2, 3
 OUTPUTS = ("json", "html", "out", "plot")
 #: The input file flags, which no output may replace.
 INPUTS = ("q_file", "grasps")
+#: The ``--json`` path that writes the document to stdout (the text report then goes to
+#: stderr, so that stdout is the document alone).
+STDOUT = "-"
 
 
 def check_outputs(args: argparse.Namespace) -> None:
@@ -44,7 +50,7 @@ def check_outputs(args: argparse.Namespace) -> None:
     }
     for option in OUTPUTS:
         path = getattr(args, option, None)
-        if path is None:
+        if path is None or (option == "json" and str(path) == STDOUT):
             continue
         target = (
             png_path(f"--{option}", path) if option == "plot" else output_path(f"--{option}", path)
@@ -78,6 +84,51 @@ def exit_status(result: TorqueBudget, stays_held: bool = True) -> int:
     if result.status is BudgetStatus.SOLVER_FAILED:
         return EXIT_UNDECIDED
     return EXIT_HOLDS if result and stays_held else EXIT_DOES_NOT_HOLD
+
+
+def capacity_exit_status(result: WrenchCapacity) -> int:
+    """1 the object is not held even with no extra load; else 3 when an LP could not
+    decide (the status, an axis or a margin), 0 when every number is an answer."""
+    if result.status is WrenchStatus.NOT_HELD:
+        return EXIT_DOES_NOT_HOLD
+    undecided = (
+        result.status is WrenchStatus.SOLVER_FAILED
+        or CapacityStatus.SOLVER_FAILED in result.axes.status
+        or result.force_margin.status is None
+        or result.torque_margin.status is None
+    )
+    return EXIT_UNDECIDED if undecided else EXIT_HOLDS
+
+
+def report_stream(args: argparse.Namespace) -> TextIO:
+    """Where a command prints its report: stdout, or stderr when ``--json -`` takes it."""
+    return sys.stderr if str(getattr(args, "json", None)) == STDOUT else sys.stdout
+
+
+def json_text(document: Any) -> str:
+    """``document`` as indented JSON, a number that is not finite (an undefined bound or
+    direction) written as null: strict JSON, as every reader takes it."""
+
+    def finite(value: Any) -> Any:
+        if isinstance(value, float) and not math.isfinite(value):
+            return None
+        if isinstance(value, dict):
+            return {key: finite(item) for key, item in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [finite(item) for item in value]
+        return value
+
+    return json.dumps(finite(document), indent=2, allow_nan=False) + "\n"
+
+
+def write_json(args: argparse.Namespace, document: Any) -> None:
+    """Write ``document`` (:func:`json_text`) to ``--json`` (atomically), or to stdout for
+    ``--json -``."""
+    if str(args.json) == STDOUT:
+        sys.stdout.write(json_text(document))
+        return
+    write_atomic("--json", args.json, json_text(document))
+    print(f"Wrote {args.json}", file=report_stream(args))
 
 
 @contextlib.contextmanager

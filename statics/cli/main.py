@@ -1,5 +1,6 @@
 """Command line: ``statics budget`` (torque budget of a robot holding an object),
-``statics show`` (picture of a two-soft-finger box grasp), ``statics evaluate`` (many grasps),
+``statics capacity`` (the extra loads it resists, along every axis), ``statics show``
+(picture of a two-soft-finger box grasp), ``statics evaluate`` (many grasps),
 ``statics robot describe`` (joints, limits and fingertips of a robot or spec file),
 ``statics sweep`` (budgets along a trajectory or over the workspace, serial or on Dask).
 
@@ -8,7 +9,7 @@ The arguments are in :mod:`statics.cli.parser`, each command in a module of its 
 
 Exit status: 0 when the robot holds the object within every limit, 1 when it
 does not (over a limit, or slipping), 2 for bad arguments, 3 when a solver
-failed and the budget could not be decided.
+failed and the budget (or the capacity) could not be decided.
 """
 
 from __future__ import annotations
@@ -18,13 +19,14 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 
-from statics.cli import budget, evaluate, robot, show, sweep
+from statics.cli import budget, capacity, evaluate, robot, show, sweep
 from statics.cli.common import EXIT_BAD_INPUT, EXIT_HOLDS, check_outputs
 from statics.cli.parser import build_parsers, for_command_line
 from statics.exceptions import StaticsError
 
 _COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "budget": budget.run,
+    "capacity": capacity.run,
     "show": show.run,
     "evaluate": evaluate.run,
     "robot": robot.run,

@@ -2,8 +2,10 @@
 
 Every budget option (:class:`statics.BudgetOptions`) is declared once, in
 :func:`add_budget_options`, and read back once, by :func:`budget_options`: the
-``budget`` and ``sweep`` commands take the same flags with the same names and
-defaults.
+``budget``, ``capacity`` and ``sweep`` commands take the same flags with the same
+names and defaults. Without ``--model``, a robot whose object is bolted to it (its
+placement is one fingertip of kind ``rigid``) gets the ``rigid`` model, any other the
+options' default.
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from robots.assembly import joint_velocity_index
+from robots.assembly import Assembly, joint_velocity_index
+from robots.fingertips import ContactKind
 from statics import distributed
 from statics.exceptions import InvalidValueError
 from statics.manipulator.budget import BudgetObjective, BudgetOptions, PassiveForces
@@ -23,7 +26,6 @@ from statics.manipulator.sweep import SWEEP_CHUNK_SIZE
 from statics.model.cones import ConeApproximation
 from statics.model.contacts import ContactModel
 from statics.pictures.scenes import Camera
-from statics.types import Robot
 
 DEFAULT_ROBOT = "ur5_allegro"
 #: The title of the budget options' argument group (how a test finds them).
@@ -78,9 +80,9 @@ def add_budget_options(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument(
         "--model",
-        default=d.model.value,
         choices=[m.value for m in ContactModel],
-        help="contact model",
+        help=f"contact model, default {d.model.value} ({ContactModel.RIGID.value} for an "
+        "object bolted to the robot: a placement fingertip of kind = 'rigid')",
     )
     group.add_argument(
         "--mu", type=float, default=d.mu, help=f"friction coefficient, default {d.mu}"
@@ -155,8 +157,13 @@ def _force_options(group: argparse._ArgumentGroup) -> None:
     )
 
 
-def budget_options(args: argparse.Namespace, robot: Robot) -> BudgetOptions:
-    """The :class:`BudgetOptions` of the flags of :func:`add_budget_options`."""
+def budget_options(args: argparse.Namespace, robot: Assembly) -> BudgetOptions:
+    """The :class:`BudgetOptions` of the flags of :func:`add_budget_options`.
+
+    Raises:
+        InvalidValueError: a bad flag, or a friction ``--model`` for a robot whose object
+            is bolted to it (:func:`bolted`), which needs the rigid model (its default).
+    """
     objective = args.objective
     if args.torque_aware:
         if objective not in ("min_norm", "torque_aware"):
@@ -165,7 +172,7 @@ def budget_options(args: argparse.Namespace, robot: Robot) -> BudgetOptions:
     return BudgetOptions(
         object_mass=args.mass,
         task_wrench=np.zeros(6) if args.task_wrench is None else args.task_wrench,
-        model=args.model,
+        model=contact_model(args, robot),
         mu=args.mu,
         gamma=args.gamma,
         cone=args.cone,
@@ -180,7 +187,36 @@ def budget_options(args: argparse.Namespace, robot: Robot) -> BudgetOptions:
     )
 
 
-def effort_limits(pairs: list[str] | None, robot: Robot) -> np.ndarray | None:
+def bolted(robot: Assembly) -> bool:
+    """Whether the robot's object is bolted to it: the fingertips that place it
+    (:attr:`robots.Assembly.placement_fingertips`, default all) are rigid attachments."""
+    names = robot.placement_fingertips
+    tips = [t for t in robot.fingertips if names is None or t.name in names]
+    return bool(tips) and all(t.kind is ContactKind.RIGID for t in tips)
+
+
+def contact_model(args: argparse.Namespace, robot: Assembly) -> ContactModel:
+    """The contact model of ``--model``; without it ``rigid`` for a robot whose object is
+    bolted to it (:func:`bolted`, and no ``--object`` given), else the default model.
+
+    Raises:
+        InvalidValueError: a friction model for a bolted object.
+    """
+    attached = bolted(robot) and getattr(args, "object", None) is None
+    if args.model is None:
+        return ContactModel.RIGID if attached else _DEFAULTS.model
+    model = ContactModel.parse(args.model)
+    if attached and model is not ContactModel.RIGID:
+        raise InvalidValueError(
+            "--model",
+            args.model,
+            f"{ContactModel.RIGID.value!r} (the default here) for {robot.name}, whose object is "
+            "bolted to it (a fingertip of kind = 'rigid'): no friction holds it",
+        )
+    return model
+
+
+def effort_limits(pairs: list[str] | None, robot: Assembly) -> np.ndarray | None:
     """The robot's effort limits with the ``JOINT=VALUE`` pairs of ``--effort-limit``."""
     if not pairs:
         return None
@@ -267,12 +303,54 @@ def _budget_parser(commands: Any) -> argparse.ArgumentParser:
         help="also check in MuJoCo that the hand holds the object for 2 s (needs "
         "pip install grasp-statics[sim]); exit status 1 if it slips or drops",
     )
-    budget.add_argument("--json", type=Path, metavar="PATH", help="also write the result as JSON")
+    budget.add_argument(
+        "--json", type=Path, metavar="PATH", help="also write the result as JSON (- for stdout)"
+    )
     budget.add_argument(
         "--html", type=Path, metavar="PATH", help="also write a 3-D picture (static HTML)"
     )
     _picture_options(budget)
     return budget
+
+
+def _capacity_parser(commands: Any) -> argparse.ArgumentParser:
+    capacity = commands.add_parser(
+        "capacity",
+        help="wrench capacity: the extra loads the robot resists, along every axis",
+        description="The extra forces and torques (world axes, about the object's centre) "
+        "that the robot resists on top of the object's weight and the task load, at one "
+        "configuration: the largest along each world axis and what binds it, and the force "
+        "and torque margins (the largest load resisted in every direction) with the weakest "
+        "direction. Exit status 0 when the object is held with no extra load.",
+    )
+    _robot_option(capacity)
+    where = capacity.add_mutually_exclusive_group()
+    where.add_argument(
+        "--q",
+        type=float,
+        nargs="+",
+        metavar="Q",
+        help="the configuration, nq values in the model's order [rad or m]; default q_grasp",
+    )
+    where.add_argument(
+        "--q-file",
+        type=Path,
+        metavar="PATH",
+        help="the configuration from a file of one row: CSV with a header of joint names "
+        "(the others keep q_grasp), or an NPY of nq values",
+    )
+    add_budget_options(capacity)
+    capacity.add_argument(
+        "--json", type=Path, metavar="PATH", help="also write the result as JSON (- for stdout)"
+    )
+    capacity.add_argument(
+        "--html",
+        type=Path,
+        metavar="PATH",
+        help="also write a 3-D picture (static HTML): the budget's, with the force polytope",
+    )
+    _picture_options(capacity)
+    return capacity
 
 
 def _show_parser(commands: Any) -> argparse.ArgumentParser:
@@ -400,15 +478,22 @@ def _sweep_parser(commands: Any) -> argparse.ArgumentParser:
 
 
 def build_parsers() -> tuple[argparse.ArgumentParser, Mapping[str, argparse.ArgumentParser]]:
-    """The ``statics`` parser, and the parser of each command by name (``budget``, ``show``,
-    ``evaluate``, ``robot``, ``sweep``)."""
+    """The ``statics`` parser, and the parser of each command by name (``budget``,
+    ``capacity``, ``show``, ``evaluate``, ``robot``, ``sweep``)."""
     parser = argparse.ArgumentParser(
         prog="statics", description="Manipulator statics and grasp analysis."
     )
     commands = parser.add_subparsers(dest="command", required=True)
-    adders = (_budget_parser, _show_parser, _evaluate_parser, _robot_parser, _sweep_parser)
+    adders = (
+        _budget_parser,
+        _capacity_parser,
+        _show_parser,
+        _evaluate_parser,
+        _robot_parser,
+        _sweep_parser,
+    )
     return parser, {name: add(commands) for name, add in zip(COMMANDS, adders)}
 
 
 #: The commands, in the order of ``statics --help``.
-COMMANDS = ("budget", "show", "evaluate", "robot", "sweep")
+COMMANDS = ("budget", "capacity", "show", "evaluate", "robot", "sweep")

@@ -1,7 +1,9 @@
-"""Reports of the command line, usable from Python too: the torque budget as text,
-and the hand-closing block (text and JSON) of ``statics budget --object``.
+"""Reports of the command line, usable from Python too: the torque budget and the
+wrench capacity as text, and the hand-closing block (text and JSON) of
+``statics budget --object``.
 
-The budget's JSON document is :meth:`statics.TorqueBudget.to_dict`.
+The JSON documents are :meth:`statics.TorqueBudget.to_dict` and
+:meth:`statics.WrenchCapacity.to_dict`.
 """
 
 from __future__ import annotations
@@ -14,8 +16,10 @@ import numpy as np
 
 from robots.assembly import Assembly
 from robots.survey import fingertip_candidates, link_geometries
-from statics.manipulator.budget import CapacityStatus, TorqueBudget
+from statics.manipulator.budget import BudgetOptions, CapacityStatus, TorqueBudget
+from statics.manipulator.wrench_capacity import AXIS_LABELS, Margin, WrenchCapacity
 from statics.sim.hold import HoldResult
+from statics.types import HeldObject
 
 
 def _table(rows: Sequence[Sequence[str]], header: Sequence[str], left: int = 0) -> str:
@@ -40,6 +44,8 @@ def _vector(values: Sequence[float] | np.ndarray, digits: int = 3) -> str:
 def _forces_line(b: TorqueBudget) -> str:
     """Which forces, and the cones they lie in."""
     name = b.options.objective.value.replace("_", "-")
+    if not b.options.model.has_cone:
+        return f"Forces: {name} (one attachment: its wrench is the load's)"
     same = (
         ""
         if b.options.objective.value == "min_norm" or not b.same_as_min_norm
@@ -62,16 +68,27 @@ def _header(b: TorqueBudget) -> list[str]:
         *textwrap.wrap(
             f"q (model order, rad or m): {_vector(b.q)}", width=100, subsequent_indent="  "
         ),
-        f"{len(b.contacts)} {b.options.model.value} contacts, mu = {b.options.mu:g}"
-        + (f", gamma = {b.options.gamma:g} m" if b.options.model.has_torsion else "")
-        + (
-            f", {b.forces.approximation.value} {b.forces.edges}-edge cones"
-            if b.forces.approximation.polyhedral
-            else ", exact friction cones"
-        ),
+        _contacts_line(b.options, b.held),
         _forces_line(b),
         "",
     ]
+
+
+def _contacts_line(options: BudgetOptions, held: HeldObject) -> str:
+    """The contacts, their model and cones; a rigid attachment in words."""
+    if not options.model.has_cone:
+        names = ", ".join(c.name for c in held.contacts)
+        what = "the object is bolted to the robot" if held.attached else "bolted contacts"
+        return f"Contact model rigid: {what} at {names} (any wrench, no friction cone)"
+    return (
+        f"{len(held.contacts)} {options.model.value} contacts, mu = {options.mu:g}"
+        + (f", gamma = {options.gamma:g} m" if options.model.has_torsion else "")
+        + (
+            f", {options.cone.value} {options.edges}-edge cones"
+            if options.cone.polyhedral
+            else ", exact friction cones"
+        )
+    )
 
 
 def _groups(
@@ -130,7 +147,19 @@ def _joint_lines(b: TorqueBudget, fingers: Mapping[str, Sequence[str]] | None) -
     ]
 
 
+def _attachment_lines(b: TorqueBudget) -> list[str]:
+    """The wrench at each rigid attachment (no cone, no friction use)."""
+    rows = [(c.name, c.frame, _vector(c.force[:3]), _vector(c.force[3:])) for c in b.contacts]
+    return [
+        _table(rows, ["attachment", "frame", "force [N]", "torque [N m]"], left=2),
+        "What the robot applies on the object at the attachment, in the attachment's frame.",
+        "",
+    ]
+
+
 def _contact_lines(b: TorqueBudget) -> list[str]:
+    if not b.options.model.has_cone:
+        return _attachment_lines(b)
     rows = []
     for c in b.contacts:
         f = c.force
@@ -189,6 +218,8 @@ def _verdict_lines(b: TorqueBudget) -> list[str]:
         f"forces chosen for the load in the cones of mu/S, S = {b.options.safety_factor:g},\n"
         f"  every normal force >= {b.options.min_normal_force:g} N"
     )
+    if not b.options.model.has_cone:
+        assumes = "the attachment's wrench the load's"
     if cap.status is CapacityStatus.SOLVER_FAILED:
         lines.append(f"Capacity: {cap.binding}")
     else:
@@ -225,6 +256,90 @@ def format_budget(b: TorqueBudget, fingers: Mapping[str, Sequence[str]] | None =
     """
     return "\n".join(
         [*_header(b), *_joint_lines(b, fingers), *_contact_lines(b), *_verdict_lines(b)]
+    )
+
+
+def _capacity_header(c: WrenchCapacity) -> list[str]:
+    o, p = c.options, c.held.wMo.translation
+    u = "none hold it" if not np.isfinite(c.utilisation) else f"{c.utilisation:.3f}"
+    if c.status.name == "SOLVER_FAILED":
+        u = "undecided (the LP failed)"
+    torsion = " and gamma/S" if o.model.has_torsion else ""
+    lines = [
+        f"Wrench capacity: {c.robot} holding a {o.object_mass:.3f} kg object"
+        + (f" ({c.held.description})" if c.held.description else ""),
+        f"Object centre in the world frame: {_vector(p)} m",
+        *textwrap.wrap(
+            f"q (model order, rad or m): {_vector(c.q)}", width=100, subsequent_indent="  "
+        ),
+        _contacts_line(o, c.held),
+    ]
+    if o.model.has_cone:
+        lines.append(
+            f"Forces in the cones of mu/S{torsion}, safety factor S = {o.safety_factor:g}, "
+            f"every normal force >= {o.min_normal_force:g} N"
+        )
+    task = " and the task load" if np.any(o.task_wrench) else ""
+    return [
+        *lines,
+        f"Status: {c.status.name}  least utilisation u* = {u} "
+        "(best forces, no extra load; held when <= 1)",
+        "",
+        *textwrap.wrap(
+            f"Largest extra load held on top of the object's weight{task}, along each world "
+            "axis (forces at the object's centre, torques about it):",
+            width=100,
+        ),
+    ]
+
+
+def _axes_lines(c: WrenchCapacity) -> list[str]:
+    """The axes table: the extra load along each axis, then what binds it (left-aligned)."""
+    rows, binding = [], []
+    for i, label in enumerate(AXIS_LABELS):
+        extent = c.axes.capacity(i)
+        unit = "N" if i < 6 else "N m"
+        undecided = extent.status in (CapacityStatus.NONE, CapacityStatus.SOLVER_FAILED)
+        rows.append((label, "-" if undecided else f"{extent.value:.3f} {unit}"))
+        binding.append(extent.binding)
+    lines = _table(rows, ["axis", "extra load"], left=1).split("\n")
+    ends = ["bound by", "-" * max(len(b) for b in ["bound by", *binding]), *binding]
+    return [f"{line}  {end}" for line, end in zip(lines, ends)] + [""]
+
+
+def _margin_lines(m: Margin) -> list[str]:
+    unit, name = m.part.unit, m.part.value.capitalize()
+    if m.status is None:
+        return [f"{name} margin: undecided (an LP of the search failed)"]
+    if m.status.name == "NOT_INTERIOR":
+        return [
+            f"{name} margin: 0 {unit}: some extra {m.part.value} in a direction is not resisted "
+            f"at all ({m.binding.binding})"
+        ]
+    lower = f"{m.lower:.4g}" if np.isfinite(m.lower) else "-inf"
+    return [
+        f"{name} margin: {m.value:.3f} {unit}: every extra {m.part.value} up to this, "
+        "in any direction, is resisted",
+        *textwrap.wrap(
+            f"  weakest direction (world): {_vector(np.round(m.weakest, 3) + 0.0)}, "
+            f"bound by {m.binding.binding}",
+            width=100,
+            subsequent_indent="    ",
+        ),
+        f"  bounds: {lower} <= margin <= {m.upper:.4g} {unit} ({m.status.name.lower()})",
+    ]
+
+
+def format_capacity(c: WrenchCapacity) -> str:
+    """Human-readable report of a wrench capacity (:func:`statics.wrench_capacity`):
+    header, the extra load along each world axis and what binds it, both margins."""
+    return "\n".join(
+        [
+            *_capacity_header(c),
+            *_axes_lines(c),
+            *_margin_lines(c.force_margin),
+            *_margin_lines(c.torque_margin),
+        ]
     )
 
 
