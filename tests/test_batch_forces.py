@@ -258,3 +258,22 @@ def test_a_polished_single_solve_is_the_batch_s_exact_optimum(rng):
         np.testing.assert_array_equal(
             make().solve(wrench, polish=True).forces, make().solve(wrench).forces
         )
+
+
+def test_solve_many_on_a_rigid_attachment_fixes_the_forces_by_the_wrench(rng):
+    """One rigid attachment (any wrench, no cone): ``G`` is square and invertible, so
+    the forces are ``-G^-1 w`` whichever solve gives them, and the margin is inf (no
+    face to be near); the batch's certified re-solves must say so too."""
+    import pinocchio as pin
+
+    from statics import Contact
+
+    R = pin.rpy.rpyToMatrix(0.3, -0.2, 0.5)
+    grasp = Grasp([Contact(pin.SE3(R, np.array([0.02, -0.01, 0.1])), model="rigid")])
+    W = rng.normal(size=(6, 6))
+    batch = ContactForceSolver(grasp).solve_many(W)
+    assert batch.certified.any()  # the re-solve path ran
+    expected = -np.linalg.solve(grasp.grasp_map(), W.T).T
+    np.testing.assert_allclose(batch.forces, expected, atol=1e-7)
+    assert np.all(batch.margin == np.inf)
+    assert all(s is ForceStatus.OPTIMAL for s in batch.status)

@@ -763,7 +763,8 @@ class ContactForceSolver:
         else:
             certified, X = cache.solve(self._family_b(W), solve_one, polish)
             forces[certified] = X[certified]
-            margin[certified] = -(forces[certified] @ self._cone_rows.T).max(axis=1)
+            H_f = forces[certified] @ self._cone_rows.T
+            margin[certified] = -H_f.max(axis=1, initial=-np.inf)  # inf without faces (rigid)
         return ContactForcesBatch(
             status=status,
             forces=forces,
