@@ -136,6 +136,15 @@ def test_json_to_stdout_is_the_document_alone(assemblies, capsys):
     assert err.startswith("Wrench capacity: panda") and "Force margin:" in err
 
 
+def test_budget_json_to_stdout_too(assemblies, capsys):
+    asm = assemblies["panda"]
+    assert main(["budget", "--robot", "panda", "--json", "-"]) == 0
+    out, err = capsys.readouterr()
+    expected = statics.torque_budget(asm, asm.q_grasp).to_dict()
+    assert without_timings(json.loads(out)) == json.loads(json_text(without_timings(expected)))
+    assert err.startswith("Torque budget: panda") and "Wrote" not in err
+
+
 def test_a_load_not_held_exits_1_with_strict_json(assemblies, tmp_path, capsys):
     path = tmp_path / "capacity.json"
     argv = ["capacity", "--robot", "panda", "--mass", "50", "--json", str(path)]
