@@ -161,6 +161,19 @@ def test_a_load_not_held_exits_1_with_strict_json(assemblies, tmp_path, capsys):
     assert document["force_margin"]["lower"] is None and document["force_margin"]["value"] == 0.0
 
 
+def test_a_fork_that_cannot_squeeze_holds_nothing(capsys):
+    """ur3_fork: no joint squeezes its rigid pads, so no forces in the cones hold the box
+    (the budget says SLIPS): u* is inf, every margin 0, and the exit status 1."""
+    fork = str(ROOT / "robots" / "specs" / "examples" / "ur3_fork.toml")
+    assert main(["capacity", "--robot", fork]) == 1
+    text = capsys.readouterr().out
+    c = statics.wrench_capacity(robots.load(fork), robots.load(fork).q_grasp)
+    assert c.status is statics.WrenchStatus.NOT_HELD and c.utilisation == np.inf
+    assert "u* = inf: no forces in the cones hold the object" in text
+    assert "Force margin: 0 N: some extra force" in text and c.force_margin.value == 0.0
+    assert "Torque margin: 0 N m: some extra torque" in text
+
+
 def test_undecided_results_exit_3(assemblies):
     """The exit status of an LP that failed: a margin or an axis undecided (the result's
     own fields replaced, as a solver that stopped would leave them)."""

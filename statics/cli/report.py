@@ -261,9 +261,11 @@ def format_budget(b: TorqueBudget, fingers: Mapping[str, Sequence[str]] | None =
 
 def _capacity_header(c: WrenchCapacity) -> list[str]:
     o, p = c.options, c.held.wMo.translation
-    u = "none hold it" if not np.isfinite(c.utilisation) else f"{c.utilisation:.3f}"
+    u = f"{c.utilisation:.3f} (best forces, no extra load; held when <= 1)"
+    if not np.isfinite(c.utilisation):
+        u = "inf: no forces in the cones hold the object"
     if c.status.name == "SOLVER_FAILED":
-        u = "undecided (the LP failed)"
+        u = "undecided: the LP failed"
     torsion = " and gamma/S" if o.model.has_torsion else ""
     lines = [
         f"Wrench capacity: {c.robot} holding a {o.object_mass:.3f} kg object"
@@ -282,8 +284,7 @@ def _capacity_header(c: WrenchCapacity) -> list[str]:
     task = " and the task load" if np.any(o.task_wrench) else ""
     return [
         *lines,
-        f"Status: {c.status.name}  least utilisation u* = {u} "
-        "(best forces, no extra load; held when <= 1)",
+        f"Status: {c.status.name}  least utilisation u* = {u}",
         "",
         *textwrap.wrap(
             f"Largest extra load held on top of the object's weight{task}, along each world "
@@ -311,10 +312,10 @@ def _margin_lines(m: Margin) -> list[str]:
     unit, name = m.part.unit, m.part.value.capitalize()
     if m.status is None:
         return [f"{name} margin: undecided (an LP of the search failed)"]
-    if m.status.name == "NOT_INTERIOR":
+    if m.status.name == "NOT_INTERIOR" or not m.value > 0.0:
         return [
             f"{name} margin: 0 {unit}: some extra {m.part.value} in a direction is not resisted "
-            f"at all ({m.binding.binding})"
+            f"at all ({m.binding.binding}; the search: {m.status.name.lower()})"
         ]
     lower = f"{m.lower:.4g}" if np.isfinite(m.lower) else "-inf"
     return [
