@@ -374,3 +374,17 @@ def test_the_sweep_command_writes_the_margins_and_colours_by_them(tmp_path):
     header = out.read_text().splitlines()[0].split(",")
     assert "force_margin_n" in header and "torque_margin_n_m" in header
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_sweep_of_an_attached_payload_equals_its_budgets(attached):
+    """The sweep's object pose is the placement's up to round-off (1e-16 m off the
+    contact): the torque scale must not be that offset (the QP would be singular)."""
+    assembly = attached["panda_payload"]
+    Q = np.tile(assembly.q_grasp, (3, 1))
+    Q[1:, 0] += [0.1, 0.2]
+    result = statics.sweep(assembly, Q, model="rigid")
+    for i in range(len(Q)):
+        budget = statics.torque_budget(assembly, Q[i], result.held(i), model="rigid")
+        assert budget.status is statics.BudgetStatus.OK
+        assert result[i].status is statics.BudgetStatus.OK
+        assert result.capacity[i] == pytest.approx(budget.capacity.value, rel=1e-9)

@@ -38,7 +38,9 @@ def _table(rows: Sequence[Sequence[str]], header: Sequence[str], left: int = 0) 
 
 
 def _vector(values: Sequence[float] | np.ndarray, digits: int = 3) -> str:
-    return "[" + ", ".join(f"{v:.{digits}f}" for v in values) + "]"
+    """``[a, b, c]`` to ``digits`` decimals, a value that rounds to zero as 0 (not -0)."""
+    rounded = np.round(np.asarray(values, dtype=float), digits) + 0.0
+    return "[" + ", ".join(f"{v:.{digits}f}" for v in rounded) + "]"
 
 
 def _forces_line(b: TorqueBudget) -> str:
@@ -219,7 +221,7 @@ def _verdict_lines(b: TorqueBudget) -> list[str]:
         f"  every normal force >= {b.options.min_normal_force:g} N"
     )
     if not b.options.model.has_cone:
-        assumes = "the attachment's wrench the load's"
+        assumes = "the attachment resisting any wrench; only the joints bind"
     if cap.status is CapacityStatus.SOLVER_FAILED:
         lines.append(f"Capacity: {cap.binding}")
     else:

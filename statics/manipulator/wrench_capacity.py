@@ -188,7 +188,7 @@ class Margin:
             "value": self.value,
             "lower": self.lower if np.isfinite(self.lower) else None,
             "upper": self.upper if np.isfinite(self.upper) else None,
-            "weakest_direction": self.weakest.tolist(),
+            "weakest_direction": self.weakest.tolist() if np.isfinite(self.weakest).all() else None,
             "status": "SOLVER_FAILED" if self.status is None else self.status.name,
             "binding": self.binding.binding,
         }

@@ -38,11 +38,19 @@ def _check_grasp(grasp: object) -> Grasp:
     return grasp
 
 
+#: Contacts within this distance [m] of the object's origin are at the origin (a
+#: nanometre: far below any contact offset, far above the round-off of poses).
+AT_ORIGIN = 1e-9
+
+
 def default_lengths(points: np.ndarray) -> np.ndarray:
     """The default characteristic length of grasps with contacts at ``points`` (..., k, 3)
-    [m]: the largest contact distance from the origin, 1 m where that is 0 (...,)."""
+    [m]: the largest contact distance from the origin, 1 m where that is at most
+    :data:`AT_ORIGIN` (a rigid attachment at the object's frame, whose offset is
+    round-off: dividing torques by it would make the problems singular; the length only
+    scales them, the answers do not depend on it) (...,)."""
     length = np.linalg.norm(points, axis=-1).max(axis=-1)
-    return np.where(length > 0.0, length, 1.0)
+    return np.where(length > AT_ORIGIN, length, 1.0)
 
 
 def check_length(length: float) -> float:
