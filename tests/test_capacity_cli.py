@@ -157,7 +157,7 @@ def test_a_load_not_held_exits_1_with_strict_json(assemblies, tmp_path, capsys):
     assert np.isnan(rows["+Fx"][0]) and rows["+Fx"][2] == "no load can be held"
     document = json.loads(path.read_text(), parse_constant=pytest.fail)  # no NaN, no Infinity
     assert document["status"] == "NOT_HELD"
-    assert document["torque_margin"]["weakest_direction"] == [None, None, None]
+    assert document["torque_margin"]["weakest_direction"] is None
     assert document["force_margin"]["lower"] is None and document["force_margin"]["value"] == 0.0
 
 
