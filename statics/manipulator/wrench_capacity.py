@@ -14,8 +14,8 @@ describe it:
 - the **extent** along a unit direction u, ``rho(u) = max {y >= 0 : y u in W}``, the
   largest extra load along u [N or N m]: the budget's capacity LP with u for its
   direction (:func:`statics.manipulator.budget.capacity.capacities`, one
-  implementation), so that the budget's mass capacity is ``m + rho(-e_g) / |g|``;
-  batched, each optimum certified by a vertex kept from an earlier direction;
+  implementation), so that the budget's mass capacity is ``m + rho(g / |g|) / |g|``;
+  one LP per direction (their optima seldom recur: no vertex is kept for the next);
 - the **margins**, the radius of the largest ball of extra forces (no extra torque), and
   of extra torques (no extra force), that the grasp resists in every direction: the
   inradius ``r = min_{|u| = 1} h(u)`` about the origin of the force (torque) slice,
@@ -355,7 +355,7 @@ class WrenchCapacity:
 
     def support(self, directions: npt.ArrayLike) -> Support:
         """The extents ``rho(u)`` along unit ``directions`` (M, 6) (world axes; each row
-        is normalised), with what binds each, batched (module docstring).
+        is normalised), with what binds each: one LP each (module docstring).
 
         Raises:
             ShapeError, NonFiniteError: not (M, 6) finite numbers; InvalidValueError: a
