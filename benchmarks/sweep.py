@@ -70,6 +70,9 @@ from statics.solvers import PiqpProblem, QuadraticProgram, piqp_matrix, piqp_sol
 
 TITLE = "7. sweep: budgets over many configurations"
 ROBOT = "ur5_allegro"
+#: A built-in whose grasp is hyperstatic (its pads' torsion pair), and the most the
+#: exclusion of its passive internal forces may cost the sweep.
+HYPERSTATIC_ROBOT, HYPERSTATIC_COST = "panda", 1.10
 #: The joint whose child link the peers carry the object in (the UR5's last link,
 #: which the Allegro hand is welded to).
 HAND_JOINT = "wrist_3_joint"
@@ -407,6 +410,7 @@ def measure(quick: bool) -> dict[str, Any]:
     n_memory = 2_000 if quick else 1_000_000
     with tempfile.TemporaryDirectory() as folder:
         memory = peak_memory(n_memory, os.path.join(folder, "q.npy"))
+    hyperstatic = passive_cost(200 if quick else 5000, repeats)
     return {
         "robot": ROBOT,
         "configurations": n,
@@ -421,7 +425,24 @@ def measure(quick: bool) -> dict[str, Any]:
         "cluster": cluster,
         "peak_memory_bytes": memory,
         "n_memory": n_memory,
+        "hyperstatic": hyperstatic,
         "load": os.getloadavg()[0],
+    }
+
+
+def passive_cost(n: int, repeats: int) -> dict[str, Any]:
+    """The sweep of a hyperstatic grasp (panda: its pads' torsion pair) with the passive
+    internal forces excluded (the default: one SVD per grasp, ``C f = 0`` in every
+    problem) and allowed (no equality rows; the basis is still found): configurations/s."""
+    assembly = robots.load(HYPERSTATIC_ROBOT)
+    Q = configurations(assembly, n)
+    return {
+        "robot": HYPERSTATIC_ROBOT,
+        "configurations": n,
+        "exclude": rate(lambda: statics.sweep(assembly, Q), n, repeats),
+        "allow": rate(
+            lambda: statics.sweep(assembly, Q, passive_internal_forces="allow"), n, repeats
+        ),
     }
 
 
@@ -494,9 +515,18 @@ def render(data: Mapping[str, Any]) -> Rendered:
         f"Scheduling overhead per chunk (empty task round trip): "
         f"{cluster['overhead_s'] * 1e3:.2f} ms.\n\n"
         f"Peak memory of a sweep of {data['n_memory']} memory-mapped configurations: "
-        f"{memory / 2**20:.0f} MiB.\n\n" + peers_text
+        f"{memory / 2**20:.0f} MiB.\n\n" + hyperstatic_text(data["hyperstatic"]) + peers_text
     )
     return Rendered(text, targets(data, drake_ratio))
+
+
+def hyperstatic_text(h: Mapping[str, Any]) -> str:
+    """The hyperstatic grasp's sweep with its passive forces excluded and allowed."""
+    return (
+        f"Hyperstatic grasp ({h['robot']}, {h['configurations']} configurations): "
+        f"{h['exclude']:.0f}/s with the passive internal forces excluded (the default), "
+        f"{h['allow']:.0f}/s allowed.\n\n"
+    )
 
 
 def targets(data: Mapping[str, Any], drake_ratio: tuple[float, float] | None) -> list[Target]:
@@ -526,5 +556,10 @@ def targets(data: Mapping[str, Any], drake_ratio: tuple[float, float] | None) ->
             "< 1 GiB",
             f"{memory / 2**30:.2f} GiB",
             memory < 2**30,
+        ),
+        Target.at_most(
+            f"hyperstatic {HYPERSTATIC_ROBOT}: sweep time, passive forces excluded / allowed",
+            data["hyperstatic"]["allow"] / data["hyperstatic"]["exclude"],
+            HYPERSTATIC_COST,
         ),
     ]
